@@ -1,0 +1,124 @@
+"""The toolbox's exceptions.
+
+Every error says what was wrong and, where it can, how to put it right.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ValidationError",
+    "SimulationError",
+    "FunnelViolation",
+    "NonFiniteStateError",
+    "DivergenceError",
+]
+
+
+class ValidationError(ValueError):
+    """A parameter or argument has a value outside what is allowed.
+
+    Attributes
+    ----------
+    parameter : str
+        Name of the offending parameter, e.g. ``"FunnelParams.rho_0"``.
+    value : object
+        The value that was given.
+    allowed : str
+        What would have been accepted.
+    """
+
+    def __init__(self, parameter: str, value, allowed: str, hint: str | None = None):
+        self.parameter = parameter
+        self.value = value
+        self.allowed = allowed
+        msg = f"{parameter}: must be {allowed} (got {value!r})."
+        if hint:
+            msg += " " + hint
+        super().__init__(msg)
+
+
+class SimulationError(RuntimeError):
+    """A simulation could not be carried to its end.
+
+    Attributes
+    ----------
+    t : float
+        Time at which the run stopped.
+    partial : SimulationResult or None
+        The accepted trajectory up to and including ``t``, where one exists.
+    """
+
+    def __init__(self, message: str, t: float, partial=None):
+        self.t = float(t)
+        self.partial = partial
+        super().__init__(message)
+
+
+class FunnelViolation(SimulationError):
+    """The tracking error left the prescribed funnel (13).
+
+    Attributes
+    ----------
+    t : float
+        First sample time at which ``zeta = e_p / rho`` is outside ``(-eps_lo, eps_up)``.
+    axis : int
+        1 (drive) or 2 (sense), as in the paper.
+    zeta : float
+        The normalised error at that time.
+    bounds : tuple of float
+        ``(-eps_lo, eps_up)`` of that axis.
+    """
+
+    def __init__(self, t: float, axis: int, zeta: float, bounds, partial=None, context: str = ""):
+        self.axis = int(axis)
+        self.zeta = float(zeta)
+        self.bounds = (float(bounds[0]), float(bounds[1]))
+        side = "lower" if zeta <= self.bounds[0] else "upper"
+        msg = (
+            f"the tracking error left the prescribed funnel at t = {t:.6g} s on axis {axis} "
+            f"({'drive' if axis == 1 else 'sense'}): zeta = e_p/rho = {zeta:.6g} crossed the {side} "
+            f"bound {self.bounds[0] if side == 'lower' else self.bounds[1]:.6g} of "
+            f"({self.bounds[0]:.6g}, {self.bounds[1]:.6g})."
+        )
+        if context:
+            msg += " " + context
+        msg += (
+            " The error transform (18) is undefined outside the funnel. Pass "
+            "on_violation='stop' to keep the trajectory up to this point."
+        )
+        super().__init__(msg, t, partial)
+
+
+class NonFiniteStateError(SimulationError):
+    """A state or signal became NaN or infinite.
+
+    Attributes
+    ----------
+    t : float
+        Time of the first non-finite value.
+    where : str
+        Name of the state or signal, e.g. ``"x_v[1]"``.
+    """
+
+    def __init__(self, t: float, where: str, partial=None, context: str = ""):
+        self.where = where
+        msg = f"the simulation produced a non-finite value in {where} at t = {t:.6g} s."
+        if context:
+            msg += " " + context
+        super().__init__(msg, t, partial)
+
+
+class DivergenceError(SimulationError):
+    """A state grew beyond the divergence bound."""
+
+    def __init__(self, t: float, where: str, value: float, bound: float, partial=None, context: str = ""):
+        self.where = where
+        self.value = float(value)
+        self.bound = float(bound)
+        msg = (
+            f"the simulation diverged at t = {t:.6g} s: |{where}| = {abs(value):.3g} exceeds "
+            f"the divergence bound {bound:.3g}."
+        )
+        if context:
+            msg += " " + context
+        super().__init__(msg, t, partial)
