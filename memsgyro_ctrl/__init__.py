@@ -19,6 +19,8 @@ from .params import (
 )
 from .simulate import SimulationResult, simulate
 
+# --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
+
 __version__ = "0.1.0"
 
 __all__ = [
