@@ -106,68 +106,73 @@ def initial_state(cfg, controller: str, estimator: str) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- one evaluation
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def evaluate(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h):
-    """Closed-loop right-hand side and every signal at ``(t, x)``.
+#: What an evaluation writes into ``sig``: nothing (an inner RK stage), the signals that the
+#: checks and the in-loop metrics read (``e_p, rho, zeta, u, u_q``), or every signal.
+SIG_NONE, SIG_CHECK, SIG_ALL = 0, 1, 2
 
-    Writes ``dx`` (state derivative) and ``sig`` (NSIG x 2). With ``hold`` the plant input
-    is ``uq_hold`` (sampled mode) instead of ``Q(u)`` of this evaluation. Returns the number
-    of axes on which the error transform's guard was active (zeta outside the funnel).
-    """
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, i):
+    """Axis ``i`` of :func:`evaluate_into`: writes its rates into ``dx`` and its signals into
+    ``sig``; returns ``(guarded, Q(u) or the held input, xi)``. Inlined, so that the two axes
+    are two straight-line blocks the compiler can interleave."""
     n = centers.shape[0]
     ne = 1 if est == 0 else n
     guarded = 0
-    for i in range(2):
-        b = NG + i * NA
-        xp = x[i]
-        xv = x[2 + i]
-        xpd, xpdd, xpddd = reference(t, p[b + REF_AMP], p[b + REF_FREQ])
-        s0 = 6 + i * ne
-        # estimator output (22) or (10): depends on the state only
-        if est == 0:
-            hsq = basis_sq_norm(xp, xv, centers, p[b + WIDTH])
-            F_hat = mlp_output(x[s0], hsq)
-        else:
-            hsq = 0.0
-            basis(xp, xv, centers, p[b + WIDTH], h)
-            F_hat = rbf_output(x[s0:s0 + n], h)
-        if ctrl == 0:
-            e_p, rho, zeta, z, alpha = ppc(t, xp, xpd, xpdd, p[b + RHO0], p[b + RHOINF], p[b + L],
-                                           p[b + EPSLO], p[b + EPSUP], p[b + K1])
-            rho_dot = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[1]
-            if not inside(zeta, (1.0 - ZETA_GUARD) * p[b + EPSLO], (1.0 - ZETA_GUARD) * p[b + EPSUP]):
-                guarded += 1
-            abar = x[4 + i]
-            abar_dot = dsc_rate(alpha, abar, p[b + TAU])  # (27)
-            e_v = xv - abar  # e_v = x_v - abar
-            v = auxiliary_control(e_v, F_hat, abar_dot, p[b + K2])  # (43)
-            u = quantized_law(e_v, v, p[b + UMIN], p[b + BETA1], p[b + BETA2], p[b + G])  # (45)
-            dx[4 + i] = abar_dot
-        else:
-            rho, rho_dot = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])
-            e_p = xp - xpd
-            zeta = e_p / rho
-            z = e_p
-            u, alpha, e_v, abar_dot = backstepping_law(e_p, xv, xpdd, xpddd, F_hat, p[b + K1], p[b + K2])
-            abar = alpha
-            v = 0.0
-            dx[4 + i] = 0.0
-        # estimator update (23) or the RBFNN law
-        if est == 0:
-            dx[s0] = mlp_rate(x[s0], e_v, hsq, p[b + GAMMA], p[b + KAPPA])
-        else:
-            rbf_rate(x[s0:s0 + n], e_v, h, p[b + GAMMA], p[b + KAPPA], dx[s0:s0 + n])
-        if hold:
-            uq = uq_hold[i]
-        else:
-            uq = quantize(quant, u, p[b + UMIN], p[b + LR], p[b + LEVELS], p[b + UQSTEP])
+    b = NG + i * NA
+    xp = x[i]
+    xv = x[2 + i]
+    xpd, xpdd, xpddd = reference(t, p[b + REF_AMP], p[b + REF_FREQ])
+    s0 = 6 + i * ne
+    # estimator output (22) or (10): depends on the state only
+    if est == 0:
+        hsq = basis_sq_norm(xp, xv, centers, p[b + WIDTH])
+        F_hat = mlp_output(x[s0], hsq)
+    else:
+        hsq = 0.0
+        basis(xp, xv, centers, p[b + WIDTH], h)
+        F_hat = rbf_output(x[s0:s0 + n], h)
+    if ctrl == 0:
+        e_p, rho, zeta, z, alpha = ppc(t, xp, xpd, xpdd, p[b + RHO0], p[b + RHOINF], p[b + L],
+                                       p[b + EPSLO], p[b + EPSUP], p[b + K1])
+        if not inside(zeta, (1.0 - ZETA_GUARD) * p[b + EPSLO], (1.0 - ZETA_GUARD) * p[b + EPSUP]):
+            guarded = 1
+        abar = x[4 + i]
+        abar_dot = dsc_rate(alpha, abar, p[b + TAU])  # (27)
+        e_v = xv - abar  # e_v = x_v - abar
+        v = auxiliary_control(e_v, F_hat, abar_dot, p[b + K2])  # (43)
+        u = quantized_law(e_v, v, p[b + UMIN], p[b + BETA1], p[b + BETA2], p[b + G])  # (45)
+        dx[4 + i] = abar_dot
+    else:
+        rho = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[0]
+        e_p = xp - xpd
+        zeta = e_p / rho
+        z = e_p
+        u, alpha, e_v, abar_dot = backstepping_law(e_p, xv, xpdd, xpddd, F_hat, p[b + K1], p[b + K2])
+        abar = alpha
+        v = 0.0
+        dx[4 + i] = 0.0
+    # estimator update (23) or the RBFNN law
+    if est == 0:
+        dx[s0] = mlp_rate(x[s0], e_v, hsq, p[b + GAMMA], p[b + KAPPA])
+    else:
+        rbf_rate(x[s0:s0 + n], e_v, h, p[b + GAMMA], p[b + KAPPA], dx[s0:s0 + n])
+    if hold:
+        uq = uq_hold[i]
+    else:
+        uq = quantize(quant, u, p[b + UMIN], p[b + LR], p[b + LEVELS], p[b + UQSTEP])
+    xi = disturbance(t, p[b + DCA], p[b + DCF], p[b + DSA], p[b + DSF])  # (60)
+    if level >= SIG_CHECK:
+        sig[S_RHO, i] = rho
+        sig[S_EP, i] = e_p
+        sig[S_ZETA, i] = zeta
+        sig[S_U, i] = u
+        sig[S_UQ, i] = uq
+    if level == SIG_ALL:
         sig[S_XPD, i] = xpd
         sig[S_XPDD, i] = xpdd
         sig[S_XPDDD, i] = xpddd
-        sig[S_RHO, i] = rho
-        sig[S_RHOD, i] = rho_dot
-        sig[S_EP, i] = e_p
-        sig[S_ZETA, i] = zeta
+        sig[S_RHOD, i] = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[1]
         sig[S_Z, i] = z
         sig[S_ALPHA, i] = alpha
         sig[S_ABAR, i] = abar
@@ -175,18 +180,43 @@ def evaluate(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h):
         sig[S_EV, i] = e_v
         sig[S_FHAT, i] = F_hat
         sig[S_V, i] = v
-        sig[S_U, i] = u
-        sig[S_UQ, i] = uq
-        sig[S_XI, i] = disturbance(t, p[b + DCA], p[b + DCF], p[b + DSA], p[b + DSF])  # (60)
+        sig[S_XI, i] = xi
+    return guarded, uq, xi
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def evaluate_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level):
+    """Closed-loop right-hand side at ``(t, x)`` into ``dx``; signals into ``sig`` by ``level``.
+
+    ``level`` is ``SIG_NONE`` (inner Runge-Kutta stages: only ``dx``), ``SIG_CHECK``
+    (``e_p, rho, zeta, u, u_q``) or ``SIG_ALL`` (every signal of ``SIGNALS``). The values
+    written are the same at every level. With ``hold`` the plant input is ``uq_hold``
+    (sampled mode) instead of ``Q(u)`` of this evaluation. Returns the number of axes on
+    which the error transform's guard was active (zeta outside the funnel).
+    """
+    g0, uq0, xi0 = _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, 0)
+    g1, uq1, xi1 = _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, 1)
     F1, F2 = lumped_disturbance(x[0], x[1], x[2], x[3], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
-                                p[8], sig[S_XI, 0], sig[S_XI, 1])  # (2)
-    sig[S_F, 0] = F1
-    sig[S_F, 1] = F2
+                                p[8], xi0, xi1)  # (2)
+    if level == SIG_ALL:
+        sig[S_F, 0] = F1
+        sig[S_F, 1] = F2
     dx[0] = x[2]  # (4)
     dx[1] = x[3]
-    dx[2] = velocity_rate(sig[S_UQ, 0], F1)
-    dx[3] = velocity_rate(sig[S_UQ, 1], F2)
-    return guarded
+    dx[2] = velocity_rate(uq0, F1)
+    dx[3] = velocity_rate(uq1, F2)
+    return g0 + g1
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def evaluate(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h):
+    """Closed-loop right-hand side and every signal at ``(t, x)`` (``evaluate_into`` at ``SIG_ALL``).
+
+    Writes ``dx`` (state derivative) and ``sig`` (NSIG x 2). With ``hold`` the plant input
+    is ``uq_hold`` (sampled mode) instead of ``Q(u)`` of this evaluation. Returns the number
+    of axes on which the error transform's guard was active (zeta outside the funnel).
+    """
+    return evaluate_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, SIG_ALL)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -235,8 +265,10 @@ def run_one(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bou
     for k in range(n_steps + 1):
         t = t0 + k * dt
         # the accepted point: signals for the record, the first RK stage, the held input
-        guarded += evaluate(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h)
-        if k % stride == 0 or k == n_steps:
+        record = k % stride == 0 or k == n_steps
+        guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h,
+                                 SIG_ALL if record else SIG_CHECK)
+        if record:
             status, where, val = _check(t, x, sig, p, ctrl, bound)
             out_x[rec, :] = x
             out_sig[rec, :, :] = sig
@@ -256,13 +288,13 @@ def run_one(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bou
             uq[1] = sig[S_UQ, 1]
         for j in range(nx):
             xs[j] = x[j] + 0.5 * dt * k1[j]
-        guarded += evaluate(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k2, sig_s, h)
+        guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k2, sig_s, h, SIG_NONE)
         for j in range(nx):
             xs[j] = x[j] + 0.5 * dt * k2[j]
-        guarded += evaluate(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k3, sig_s, h)
+        guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k3, sig_s, h, SIG_NONE)
         for j in range(nx):
             xs[j] = x[j] + dt * k3[j]
-        guarded += evaluate(t + dt, xs, p, centers, ctrl, est, quant, hold, uq, k4, sig_s, h)
+        guarded += evaluate_into(t + dt, xs, p, centers, ctrl, est, quant, hold, uq, k4, sig_s, h, SIG_NONE)
         for j in range(nx):
             x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
     info[0] = STATUS_OK

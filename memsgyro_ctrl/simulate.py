@@ -111,7 +111,7 @@ class SimulationResult:
         ne = self.est_state.shape[2]
         state_labels = [f"est{i + 1}[{j}]" for i in range(2) for j in range(ne)]
         return ct.TimeResponseData(self.t, outputs, states, None, output_labels=names, state_labels=state_labels,
-                                   title=repr(self), sysname=f"{self.controller}_{self.estimator}")
+                                   title=repr(self), sysname=f"{self.controller}_{self.estimator}", issiso=False)
 
     def to_pandas(self):
         """The run as a ``pandas.DataFrame`` indexed by ``t``, one column per signal and axis (``e_p[0]`` ...)."""
@@ -337,12 +337,29 @@ def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_vio
     x0 = initial_state(cfg, sys, controller, estimator)
     t = np.arange(n_steps + 1) * dt
     kw = {"rtol": rtol, "atol": atol, "max_step": dt if max_step is None else max_step}
+    ctx = f"(engine='control', solver {method}, rtol={rtol:g}, configuration '{cfg.name}')"
+    # python-control reports a NaN inside a block as "algebraic loop detected" (its fixed-point
+    # iteration of the static signals cannot converge on NaN). Watch every right-hand side
+    # evaluation so that the run stops with the time and the states instead.
+    rhs = sys._rhs
+
+    def watched_rhs(tk, xk, uk):
+        try:
+            dx = rhs(tk, xk, uk)
+        except RuntimeError as exc:
+            if "algebraic loop" not in str(exc):
+                raise
+            dx = None
+        if dx is None or not np.all(np.isfinite(dx)):
+            bad = [lab for lab, v in zip(sys.state_labels, xk) if not np.isfinite(v)]
+            where = ", ".join(bad) if bad else "a block output or state derivative (all states finite)"
+            raise NonFiniteStateError(float(tk), where, context=ctx + " during a solver stage")
+        return dx
+
+    sys._rhs = watched_rhs
     t0 = _time.perf_counter()
-    try:
-        resp = ct.input_output_response(sys, t, 0.0, x0, params=params, solve_ivp_method=method, solve_ivp_kwargs=kw,
-                                        return_states=True, ignore_errors=True)
-    except ValueError as exc:  # python-control's "algebraic loop" and input checks
-        raise SimulationError(f"python-control could not evaluate the closed loop: {exc}", 0.0) from exc
+    resp = ct.input_output_response(sys, t, 0.0, x0, params=params, solve_ivp_method=method, solve_ivp_kwargs=kw,
+                                    return_states=True, ignore_errors=True)
     wall = _time.perf_counter() - t0
     y = {lab: resp.outputs[k] for k, lab in enumerate(sys.output_labels)}
     nt = resp.time.shape[0]
@@ -373,7 +390,6 @@ def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_vio
     res.info.update({"wall_time_s": wall, "solver": method, "rtol": rtol, "atol": atol, "max_step": kw["max_step"],
                      "divergence_bound": bound, "solver_message": str(getattr(resp, "message", "")),
                      "discretisation": f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}, max_step={kw['max_step']:g}"})
-    ctx = f"(engine='control', solver {method}, rtol={rtol:g}, configuration '{cfg.name}')"
     # first bad accepted sample, in time order: non-finite, diverged or outside the funnel
     X = np.concatenate([res.x_p, res.x_v, res.u], axis=1)
     bad_nf = ~np.all(np.isfinite(X), axis=1)

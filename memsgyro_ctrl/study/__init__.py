@@ -1,0 +1,190 @@
+"""The paper's Section V study, reproduced and checked (``memsgyro reproduce``).
+
+:func:`reproduce` runs every simulation of the study on the runnable preset with the fast
+engine (:func:`run_study`), draws Figs 3-7 and the audit figure, builds Tables 2 and 3, the
+Fig. 7 table and the parameter audit, checks each of the paper's claims against the numbers,
+and writes it all into one directory with a one-page ``report.md``::
+
+    DIR/report.md          the report: every figure and table, each claim with its verdict
+    DIR/figures/*.png|svg  the figures
+    DIR/tables/*.csv|md    the tables
+    DIR/runs/*.npz         every run (SimulationResult.save)
+    DIR/manifest.json      what was written, with sizes
+
+Examples
+--------
+>>> import memsgyro_ctrl as mg
+>>> s = mg.study.QUICK
+>>> (s.T, s.node_counts)
+(0.3, (5, 10, 20))
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+from ..errors import ValidationError
+from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
+from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
+
+__all__ = ["reproduce", "run_study", "Study", "StudySettings", "FULL", "QUICK", "claims", "make_tables",
+           "FIGURES", "TABLES", "MANIFEST"]
+
+MANIFEST = "manifest.json"
+
+
+def _existing_files(out: str) -> list[str]:
+    found = []
+    for root, _dirs, files in os.walk(out):
+        for f in files:
+            found.append(os.path.relpath(os.path.join(root, f), out))
+    return sorted(found)
+
+
+def _check_out(out, force: bool) -> tuple[str, list[str]]:
+    if out is None or str(out) == "":
+        raise ValidationError("out", out, "a directory path")
+    out = os.path.abspath(os.fspath(out))
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ValidationError("out", out, "a directory (this path is a file)", hint="Choose another --out.")
+    existing = _existing_files(out) if os.path.isdir(out) else []
+    if existing and not force:
+        shown = ", ".join(existing[:5]) + (" ..." if len(existing) > 5 else "")
+        raise ValidationError(
+            "out", out, "a new or empty directory",
+            hint=f"It holds {len(existing)} file(s) ({shown}). Nothing was written. Pass --force (force=True) to "
+                 "replace the study's files in it, or choose another directory.")
+    return out, existing
+
+
+def _previous_manifest(out: str) -> set[str]:
+    p = os.path.join(out, MANIFEST)
+    try:
+        with open(p, encoding="utf-8") as fh:
+            return set(json.load(fh).get("files", {}))
+    except (OSError, ValueError, AttributeError):
+        return set()
+
+
+def reproduce(out, quick: bool = False, force: bool = False, progress: bool = True, settings: StudySettings | None = None,
+              command: str | None = None, log=None) -> dict:
+    """Run the study and write its figures, tables, runs and ``report.md`` into ``out``.
+
+    Everything is first written into a staging directory next to ``out`` and moved into
+    ``out`` only when the whole study has succeeded, so a failed run leaves ``out`` as it was.
+
+    Parameters
+    ----------
+    out : str or path
+        Output directory. It must be new or empty unless ``force``.
+    quick : bool
+        Use :data:`QUICK` (0.3 s runs, three node counts) instead of :data:`FULL`.
+    force : bool
+        Write into a non-empty ``out``: files of the same name are replaced, files of an
+        earlier study (listed in its ``manifest.json``) that this study does not write are
+        removed, any other file is left alone; each group is reported.
+    progress : bool
+        Show a progress bar (tqdm, on stderr).
+    settings : StudySettings, optional
+        Overrides ``quick``.
+    command : str, optional
+        The command line recorded in the report.
+    log : callable, optional
+        Receives the lines reporting what was written (default: print to stdout).
+
+    Returns
+    -------
+    dict
+        ``{"out", "report", "files", "replaced", "removed", "kept", "claims", "elapsed"}``.
+
+    Raises
+    ------
+    ValidationError
+        ``out`` is a file, or a non-empty directory without ``force``.
+    """
+    from tqdm.auto import tqdm
+
+    log = log or print
+    settings = settings or (QUICK if quick else FULL)
+    if not isinstance(settings, StudySettings):
+        raise ValidationError("settings", type(settings).__name__, "a StudySettings")
+    out, existing = _check_out(out, force)
+    command = command or f"memsgyro reproduce --out {out}{' --quick' if settings is QUICK else ''}"
+    t_start = time.perf_counter()
+    n_steps = len(study_steps(settings)) + len(settings.node_counts) + 3
+    bar = tqdm(total=n_steps, desc="memsgyro reproduce", unit="step", file=sys.stderr, disable=not progress,
+               leave=True, dynamic_ncols=True)
+
+    def tick(desc):
+        bar.set_postfix_str(desc[:48], refresh=False)
+        bar.update(1)
+
+    parent = os.path.dirname(out)
+    os.makedirs(parent, exist_ok=True)
+    stage = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.staging-", dir=parent)
+    try:
+        study = run_study(settings, progress=tick)
+        for sub in ("figures", "tables", "runs"):
+            os.makedirs(os.path.join(stage, sub))
+        tabs = make_tables(study)
+        for stem, df in tabs.items():
+            df.to_csv(os.path.join(stage, "tables", f"{stem}.csv"), index=False)
+            from .tables import to_markdown
+            with open(os.path.join(stage, "tables", f"{stem}.md"), "w", encoding="utf-8") as fh:
+                fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
+        tick("tables")
+        make_figures(study, os.path.join(stage, "figures"))
+        tick("figures")
+        for name, res in study.runs.items():
+            res.save(os.path.join(stage, "runs", f"{name}.npz"))
+        tick("raw runs")
+        claim_list = claims(study, tabs)
+        elapsed = dict(study.wall_times, total_s=time.perf_counter() - t_start)
+        with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
+            fh.write(render_report(study, tabs, claim_list, command, elapsed))
+        files = {f: os.path.getsize(os.path.join(stage, f)) for f in _existing_files(stage)}
+        manifest = {"format": "memsgyro_ctrl.study/1", "settings": {k: getattr(settings, k) for k in (
+            "T", "dt", "t_steady", "node_counts", "main_mode", "timing_iters", "timing_repeats", "name")},
+            "command": command, "files": files | {MANIFEST: 0}, "claims": claim_list, "elapsed_s": elapsed}
+        with open(os.path.join(stage, MANIFEST), "w", encoding="utf-8") as fh:
+            json.dump(manifest, fh, indent=1, default=str)
+        bar.close()
+        # -- move into place
+        previous = _previous_manifest(out) if existing else set()
+        new_files = set(_existing_files(stage))
+        replaced = sorted(set(existing) & new_files)
+        removed = sorted((set(existing) & previous) - new_files)
+        kept = sorted(set(existing) - new_files - previous)
+        os.makedirs(out, exist_ok=True)
+        for f in removed:
+            os.remove(os.path.join(out, f))
+        for f in sorted(new_files):
+            dst = os.path.join(out, f)
+            os.makedirs(os.path.dirname(dst), exist_ok=True)
+            os.replace(os.path.join(stage, f), dst)
+    finally:
+        bar.close()
+        shutil.rmtree(stage, ignore_errors=True)
+    elapsed["total_s"] = time.perf_counter() - t_start
+    if replaced:
+        log(f"replaced {len(replaced)} file(s) of the same name already in {out}"
+            f" (e.g. {', '.join(replaced[:3])}{' ...' if len(replaced) > 3 else ''})")
+    if removed:
+        log(f"removed {len(removed)} file(s) of the earlier study that this one does not write: {', '.join(removed)}")
+    if kept:
+        log(f"left {len(kept)} file(s) that are not the study's untouched: {', '.join(kept[:10])}"
+            f"{' ...' if len(kept) > 10 else ''}")
+    log(f"wrote {len(new_files)} files into {out} in {elapsed['total_s']:.1f} s:")
+    log(f"  report    {os.path.join(out, 'report.md')}")
+    log(f"  figures   {os.path.join(out, 'figures')}  ({len(FIGURES)} figures, PNG and SVG)")
+    log(f"  tables    {os.path.join(out, 'tables')}  ({len(TABLES)} tables, CSV and Markdown)")
+    log(f"  runs      {os.path.join(out, 'runs')}  ({len(study.runs)} runs, .npz)")
+    for c in claim_list:
+        log(f"  claim: {c['claim']} -> {c['verdict']}")
+    return {"out": out, "report": os.path.join(out, "report.md"), "files": sorted(new_files), "replaced": replaced,
+            "removed": removed, "kept": kept, "claims": claim_list, "elapsed": elapsed}

@@ -1,0 +1,180 @@
+"""Measured cost of one estimator update (the paper's Table 3).
+
+One update of an estimator on one axis, at one sample, is what the paper times ("the average
+time of updating of each neural weight"): evaluate the Gaussian basis (11) at the axis input
+and advance the adapted weights by one explicit step of their law,
+
+- MLP: ``hsq = basis_sq_norm(x)`` then ``W += dt * mlp_rate(W, e_v, hsq, Gamma, kappa)`` (23);
+- RBFNN: ``basis(x, h)`` then ``rbf_rate(w, e_v, h, Gamma, kappa, dw)`` and ``w += dt * dw``.
+
+Both call the project's compiled kernels (:mod:`memsgyro_ctrl.kernels.estimators`); no
+equation is written here. The updates run inside a small numba-compiled loop over a fixed
+table of inputs, so that what is measured is the update itself, not the cost of a Python
+call (about 100 ns, more than the MLP update). The loop's own cost is measured with an empty
+loop over the same inputs and subtracted. Each measurement is repeated and the smallest
+value kept (the usual ``timeit`` rule: a larger value only means the machine was busy).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from ..errors import ValidationError
+from ..kernels.estimators import basis, basis_sq_norm, mlp_rate, rbf_rate
+from ..params import default_centers
+
+__all__ = ["update_time", "TIMING_METHOD"]
+
+TIMING_METHOD = (
+    "time of one estimator update on one axis (basis (11) plus one explicit step of the weight law; "
+    "and the weight step alone, basis values precomputed) measured with time.perf_counter around a numba-compiled loop of {n_iter} updates that calls the "
+    "project's compiled kernels (MLP: basis_sq_norm + mlp_rate; RBFNN: basis + rbf_rate), inputs "
+    "cycled from a table of 256 states; the cost of an empty loop over the same inputs is subtracted; "
+    "smallest of {repeats} repeats; one CPU thread."
+)
+
+
+@numba.njit(cache=True, nogil=True)
+def _mlp_loop(n_iter, xp, xv, ev, centers, width, Gamma, kappa, dt):
+    W = 0.0
+    m = xp.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        hsq = basis_sq_norm(xp[j], xv[j], centers, width)
+        W += dt * mlp_rate(W, ev[j], hsq, Gamma, kappa)
+    return W
+
+
+@numba.njit(cache=True, nogil=True)
+def _rbf_loop(n_iter, xp, xv, ev, centers, width, Gamma, kappa, dt):
+    n = centers.shape[0]
+    w = np.zeros(n)
+    h = np.empty(n)
+    dw = np.empty(n)
+    m = xp.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        basis(xp[j], xv[j], centers, width, h)
+        rbf_rate(w, ev[j], h, Gamma, kappa, dw)
+        for i in range(n):
+            w[i] += dt * dw[i]
+    return w.sum()
+
+
+@numba.njit(cache=True, nogil=True)
+def _mlp_weights_loop(n_iter, hsq, H, ev, Gamma, kappa, dt):
+    W = 0.0
+    m = hsq.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        W += dt * mlp_rate(W, ev[j], hsq[j], Gamma, kappa)
+    return W
+
+
+@numba.njit(cache=True, nogil=True)
+def _rbf_weights_loop(n_iter, hsq, H, ev, Gamma, kappa, dt):
+    n = H.shape[1]
+    w = np.zeros(n)
+    dw = np.empty(n)
+    m = H.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        rbf_rate(w, ev[j], H[j], Gamma, kappa, dw)
+        for i in range(n):
+            w[i] += dt * dw[i]
+    return w.sum()
+
+
+@numba.njit(cache=True, nogil=True)
+def _empty_weights_loop(n_iter, hsq, H, ev, Gamma, kappa, dt):
+    s = 0.0
+    m = hsq.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        s += dt * (hsq[j] + H[j, 0] + ev[j])
+    return s
+
+
+@numba.njit(cache=True, nogil=True)
+def _empty_loop(n_iter, xp, xv, ev, centers, width, Gamma, kappa, dt):
+    s = 0.0
+    m = xp.shape[0]
+    for k in range(n_iter):
+        j = k % m
+        s += dt * (xp[j] + xv[j] + ev[j])
+    return s
+
+
+_LOOPS = {("mlp", "update"): _mlp_loop, ("rbf", "update"): _rbf_loop,
+          ("mlp", "weights"): _mlp_weights_loop, ("rbf", "weights"): _rbf_weights_loop}
+
+
+def update_time(estimator: str, n_nodes: int, part: str = "update", width: float = 1.5, Gamma: float = 1800.0, kappa: float = 0.1056,
+                n_iter: int = 200_000, repeats: int = 7, seed: int = 0) -> float:
+    """Average time of one estimator update, in seconds (see the module's description).
+
+    Parameters
+    ----------
+    estimator : {"mlp", "rbf"}
+    n_nodes : int
+        Number of Gaussian nodes; the centres are the default ones (open choice E4).
+    part : {"update", "weights"}
+        ``"update"``: the whole update (basis and weight step). ``"weights"``: the weight
+        step alone, with the basis values precomputed (the part whose size differs: one
+        number for the MLP, n for the RBFNN).
+    width, Gamma, kappa : float
+        Basis width b and adaptation parameters of the axis (Table 1's drive axis by default).
+    n_iter : int
+        Updates per timed loop.
+    repeats : int
+        Timed loops; the smallest is kept.
+    seed : int
+        Seed of the table of inputs (states drawn in the range the loop visits).
+
+    Returns
+    -------
+    float
+        Seconds per update (never below zero).
+    """
+    if estimator not in ("mlp", "rbf"):
+        raise ValidationError("estimator", estimator, "'mlp' or 'rbf'")
+    if part not in ("update", "weights"):
+        raise ValidationError("part", part, "'update' or 'weights'")
+    if isinstance(n_nodes, bool) or not isinstance(n_nodes, (int, np.integer)) or n_nodes < 1:
+        raise ValidationError("n_nodes", n_nodes, "a whole number >= 1")
+    if n_iter < 1 or repeats < 1:
+        raise ValidationError("n_iter, repeats", (n_iter, repeats), "whole numbers >= 1")
+    rng = np.random.default_rng(seed)
+    xp = rng.uniform(-1.0, 1.0, 256)
+    xv = rng.uniform(-4.0, 4.0, 256)
+    ev = rng.normal(0.0, 0.05, 256)
+    C = np.asarray(default_centers(int(n_nodes)), float)
+    if part == "update":
+        args = (xp, xv, ev, C, float(width), float(Gamma), float(kappa), 1e-4)
+        empty = _empty_loop
+    else:
+        H = np.empty((256, C.shape[0]))
+        for j in range(256):
+            basis(xp[j], xv[j], C, float(width), H[j])
+        hsq = np.array([basis_sq_norm(xp[j], xv[j], C, float(width)) for j in range(256)])
+        args = (hsq, H, ev, float(Gamma), float(kappa), 1e-4)
+        empty = _empty_weights_loop
+    loop = _LOOPS[(estimator, part)]
+    loop(10, *args)  # compile (or load from the cache) before timing
+    empty(10, *args)
+
+    def best(fn):
+        out = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            r = fn(n_iter, *args)
+            dt = time.perf_counter() - t0
+            if not np.isfinite(r):  # keeps the result alive; an update never diverges on these inputs
+                raise RuntimeError("the timed estimator loop returned a non-finite value")
+            out = min(out, dt)
+        return out
+
+    return max(best(loop) - best(empty), 0.0) / n_iter
