@@ -23,6 +23,7 @@ Two integrators of the variational equation, to check each other:
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -32,14 +33,22 @@ from scipy.interpolate import CubicHermiteSpline
 from scipy.linalg import expm
 
 from .. import engine as _eng
-from ..closed_loop import ESTIMATORS, build_closed_loop
 from ..blocks._common import check_choice
+from ..closed_loop import ESTIMATORS, build_closed_loop
 from ..errors import ValidationError
 from ..params import Config
 
 __all__ = [
-    "monodromy", "FloquetResult", "floquet", "qr_exponents", "PeriodicOrbit", "periodic_orbit",
-    "orbit_jacobian", "orbit_floquet", "OrbitFloquet",
+    "FloquetResult",
+    "OrbitFloquet",
+    "PeriodicOrbit",
+    "floquet",
+    "monodromy",
+    "orbit_floquet",
+    "orbit_jacobian",
+    "periodic_orbit",
+    "qr_exponents",
+    "step_propagators",
 ]
 
 
@@ -131,7 +140,7 @@ def monodromy(jac, period: float, n: int, t0: float = 0.0, method: str = "solve_
     kw = {"jac": jac_flat} if solver in ("Radau", "BDF", "LSODA") else {}
     edges = t0 + T * np.arange(n_segments + 1) / n_segments
     M = eye
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         sol = solve_ivp(rhs, (a, b), eye.ravel(), method=solver, rtol=rtol, atol=atol, max_step=max_step, **kw)
         if not sol.success:
             raise RuntimeError(f"the variational equation could not be integrated over [{a:g}, {b:g}]: "

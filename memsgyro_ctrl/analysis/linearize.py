@@ -32,11 +32,17 @@ from ..closed_loop import CONTROLLERS, ESTIMATORS, build_closed_loop
 from ..errors import ValidationError
 from ..kernels.quantizers import sector_bound
 from ..params import Config
-from ..signals import U, U_Q, vec
+from ..signals import U_Q, U, vec
 
 __all__ = [
-    "build_open_loop", "orbit_states", "state_vector", "FrozenLinearization", "frozen_linearization",
-    "loop_at_a_time", "loop_margins", "DEFAULT_OMEGA",
+    "DEFAULT_OMEGA",
+    "FrozenLinearization",
+    "build_open_loop",
+    "frozen_linearization",
+    "loop_at_a_time",
+    "loop_margins",
+    "orbit_states",
+    "state_vector",
 ]
 
 #: Default frequency grid of the loop analysis, rad/s.
@@ -224,7 +230,7 @@ def loop_at_a_time(G: ct.StateSpace, i: int) -> ct.StateSpace:
 
 def _margins_siso(Li, omega):
     frd = ct.frd(Li, omega)
-    gm, pm, sm, wpc, wgc, wms = ct.stability_margins(frd)
+    gm, pm, _sm, wpc, wgc, _wms = ct.stability_margins(frd)
     resp = Li(1j * omega)
     return {
         "gm": float(gm), "gm_db": float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else math.inf,

@@ -21,7 +21,7 @@ from ..errors import ValidationError
 from ..params import Config
 from ..signals import U_Q, X_P, vec
 
-__all__ = ["plant_ss", "plant_tf", "Resonances", "resonances", "coriolis_coupling"]
+__all__ = ["Resonances", "coriolis_coupling", "plant_ss", "plant_tf", "resonances"]
 
 
 def _check_cfg(cfg) -> None:

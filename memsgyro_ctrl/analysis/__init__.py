@@ -1,0 +1,66 @@
+"""Linear analysis of the gyroscope loop: plant, frozen-time linearisation, Floquet, describing function.
+
+- :mod:`.plant`: the gyroscope's transfer matrix from ``u`` to ``x_p``, its resonances, the
+  Coriolis coupling;
+- :mod:`.linearize`: the closed loop linearised along its orbit (``control.linearize``), the loop
+  broken at the plant input, margins and sensitivity peaks, the circle-criterion check for the
+  quantizer's sector;
+- :mod:`.floquet`: the variational equation along the periodic orbit, monodromy matrix, Floquet
+  multipliers;
+- :mod:`.describing`: the logarithmic quantizer as a ``control.DescribingFunctionNonlinearity``;
+- :mod:`.report`: all of it as figures and tables (``memsgyro analyze``).
+"""
+
+from .describing import LogQuantizerNonlinearity, describing_function_numeric, sector
+from .floquet import (
+    FloquetResult,
+    OrbitFloquet,
+    PeriodicOrbit,
+    floquet,
+    monodromy,
+    orbit_floquet,
+    orbit_jacobian,
+    periodic_orbit,
+    qr_exponents,
+    step_propagators,
+)
+from .linearize import (
+    DEFAULT_OMEGA,
+    FrozenLinearization,
+    build_open_loop,
+    frozen_linearization,
+    loop_at_a_time,
+    loop_margins,
+    orbit_states,
+    state_vector,
+)
+from .plant import Resonances, coriolis_coupling, plant_ss, plant_tf, resonances
+
+__all__ = [
+    "DEFAULT_OMEGA",
+    "FloquetResult",
+    "FrozenLinearization",
+    "LogQuantizerNonlinearity",
+    "OrbitFloquet",
+    "PeriodicOrbit",
+    "Resonances",
+    "build_open_loop",
+    "coriolis_coupling",
+    "describing_function_numeric",
+    "floquet",
+    "frozen_linearization",
+    "loop_at_a_time",
+    "loop_margins",
+    "monodromy",
+    "orbit_floquet",
+    "orbit_jacobian",
+    "orbit_states",
+    "periodic_orbit",
+    "plant_ss",
+    "plant_tf",
+    "qr_exponents",
+    "resonances",
+    "sector",
+    "state_vector",
+    "step_propagators",
+]
