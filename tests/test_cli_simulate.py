@@ -1,0 +1,33 @@
+"""The `memsgyro simulate` command and the package entry point."""
+
+import subprocess
+import sys
+
+import pytest
+
+from memsgyro_ctrl.cli import main
+
+
+def test_simulate_prints_metrics(capsys):
+    assert main(["simulate", "--T", "0.1"]) == 0
+    out = capsys.readouterr().out
+    assert "transmissions" in out and "steady_std" in out and "complete" in out
+
+
+def test_simulate_reports_the_violation(capsys):
+    assert main(["simulate", "--preset", "paper_as_printed", "--T", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert "left the prescribed funnel" in err and "axis 2" in err
+
+
+def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
+    p = tmp_path / "r.npz"
+    assert main(["simulate", "--T", "0.01", "--save", str(p)]) == 0
+    with pytest.raises(FileExistsError):
+        main(["simulate", "--T", "0.01", "--save", str(p)])
+    assert main(["simulate", "--T", "0.01", "--save", str(p), "--force"]) == 0
+
+
+def test_python_dash_m_entry_point():
+    out = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", "--help"], capture_output=True, text=True, check=True)
+    assert "simulate" in out.stdout
