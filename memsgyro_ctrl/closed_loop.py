@@ -11,10 +11,29 @@ from .engine import initial_state as _engine_initial_state
 from .errors import ValidationError
 from .params import Config
 from .signals import (
-    ABAR, ABAR_DOT, ALPHA, ALPHA_DOT, E_P, E_V, F, F_HAT, RHO, U, U_Q, V, X_P, X_PD, X_PD_DDOT, X_PD_DOT, X_V, Z, ZETA, vec,
+    ABAR,
+    ABAR_DOT,
+    ALPHA,
+    ALPHA_DOT,
+    E_P,
+    E_V,
+    F_HAT,
+    RHO,
+    U_Q,
+    X_P,
+    X_PD,
+    X_PD_DDOT,
+    X_PD_DOT,
+    X_V,
+    ZETA,
+    F,
+    U,
+    V,
+    Z,
+    vec,
 )
 
-__all__ = ["build_closed_loop", "initial_state", "CONTROLLERS", "ESTIMATORS", "QUANTIZERS", "closed_loop_outputs"]
+__all__ = ["CONTROLLERS", "ESTIMATORS", "QUANTIZERS", "build_closed_loop", "closed_loop_outputs", "initial_state"]
 
 CONTROLLERS = ("ppc", "backstepping")
 ESTIMATORS = ("mlp", "rbf")

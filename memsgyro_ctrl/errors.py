@@ -6,11 +6,11 @@ Every error says what was wrong and, where it can, how to put it right.
 from __future__ import annotations
 
 __all__ = [
-    "ValidationError",
-    "SimulationError",
+    "DivergenceError",
     "FunnelViolation",
     "NonFiniteStateError",
-    "DivergenceError",
+    "SimulationError",
+    "ValidationError",
 ]
 
 

@@ -13,8 +13,16 @@ import numpy as np
 from .errors import ValidationError
 
 __all__ = [
-    "transmissions", "bits_per_sample", "distinct_levels", "steady_std", "steady_max", "funnel_margin",
-    "overshoot", "peak_error", "settling_time", "summary",
+    "bits_per_sample",
+    "distinct_levels",
+    "funnel_margin",
+    "overshoot",
+    "peak_error",
+    "settling_time",
+    "steady_max",
+    "steady_std",
+    "summary",
+    "transmissions",
 ]
 
 

@@ -22,19 +22,19 @@ import numpy as np
 from .errors import ValidationError
 
 __all__ = [
-    "PhysicalGyro",
-    "nondimensionalize",
-    "PlantParams",
-    "DisturbanceParams",
-    "ReferenceParams",
-    "FunnelParams",
-    "QuantizerParams",
-    "EstimatorParams",
-    "DSCParams",
-    "LawParams",
-    "Config",
     "GAIN_MODES",
+    "Config",
+    "DSCParams",
+    "DisturbanceParams",
+    "EstimatorParams",
+    "FunnelParams",
+    "LawParams",
+    "PhysicalGyro",
+    "PlantParams",
+    "QuantizerParams",
+    "ReferenceParams",
     "default_centers",
+    "nondimensionalize",
 ]
 
 GAIN_MODES = ("sector", "as_printed")

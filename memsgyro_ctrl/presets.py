@@ -21,7 +21,7 @@ from .params import (
     QuantizerParams,
 )
 
-__all__ = ["paper", "paper_as_printed", "PRINTED_58", "PAPER_TABLE2"]
+__all__ = ["PAPER_TABLE2", "PRINTED_58", "paper", "paper_as_printed"]
 
 #: The nondimensional values exactly as printed in (58), for reference and tests.
 PRINTED_58 = {
@@ -58,12 +58,12 @@ def paper_as_printed() -> Config:
 
 #: The deviations of :func:`paper` from Table 1 (erratum E5), by flat name.
 PAPER_DEVIATIONS = {
-    "tau": ((0.005, 0.005), "Table 1: 0.05. The filtered virtual control lags k1 = 150 too far: the "
-                            "sense error leaves the funnel at t = 0.018 s, whatever N (even unbounded)."),
-    "levels": (95, "Table 1: N = 91. The top level 0.5*0.9^-90 = 6.6e3 is below the control effort of "
+    "tau": ((0.005, 0.005), ("Table 1: 0.05. The filtered virtual control lags k1 = 150 too far: the "
+                            "sense error leaves the funnel at t = 0.018 s, whatever N (even unbounded).")),
+    "levels": (95, ("Table 1: N = 91. The top level 0.5*0.9^-90 = 6.6e3 is below the control effort of "
                     "the initial transient (1.7e4 on the drive axis, 2.2e4 on the sense axis); at "
                     "tau = 0.005 the saturated loop leaves the funnel at t = 0.059 s with N = 91, "
-                    "stays inside from N = 93; N = 95 keeps two levels of margin."),
+                    "stays inside from N = 93; N = 95 keeps two levels of margin.")),
 }
 
 

@@ -8,7 +8,7 @@ spells them.
 
 from __future__ import annotations
 
-__all__ = ["vec", "SIGNAL_DOC"]
+__all__ = ["SIGNAL_DOC", "vec"]
 
 X_P = "x_p"  # displacement (plant output)
 X_V = "x_v"  # velocity (plant output)

@@ -19,7 +19,7 @@ from .kernels.plant import disturbance
 from .params import Config
 from .signals import vec
 
-__all__ = ["simulate", "SimulationResult", "ENGINES", "MODES"]
+__all__ = ["ENGINES", "MODES", "SimulationResult", "simulate"]
 
 ENGINES = ("fast", "control")
 MODES = ("continuous", "sampled")

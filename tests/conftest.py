@@ -2,9 +2,9 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import pytest  # noqa: E402
+import pytest
 
-import memsgyro_ctrl as mg  # noqa: E402
+import memsgyro_ctrl as mg
 
 
 @pytest.fixture(scope="session")

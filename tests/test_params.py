@@ -1,5 +1,6 @@
 """Parameters: presets, the nondimensional plant (58), replace(), validation messages."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -46,7 +47,7 @@ def test_replace_scalar_broadcast_and_copy(paper):
     c = paper.replace(tau=0.01, k1=(100, 120))
     assert c.dsc.tau == (0.01, 0.01) and c.law.k1 == (100.0, 120.0)
     assert paper.dsc.tau == (0.005, 0.005)  # unchanged: frozen
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         paper.dsc.tau = (1, 1)
 
 
@@ -70,40 +71,40 @@ def test_sector_bound_and_gain(paper):
 
 
 BAD = [
-    (dict(tau=0), "DSCParams.tau"),
-    (dict(tau=-0.1), "DSCParams.tau"),
-    (dict(tau=(0.1, 0.2, 0.3)), "DSCParams.tau"),
-    (dict(tau="fast"), "DSCParams.tau"),
-    (dict(k1=(150, float("nan"))), "LawParams.k1"),
-    (dict(k2=-1), "LawParams.k2"),
-    (dict(beta1=0), "LawParams.beta1"),
-    (dict(beta2=float("inf")), "LawParams.beta2"),
-    (dict(gain_mode="fancy"), "LawParams.gain_mode"),
-    (dict(level_ratio=1.0), "QuantizerParams.level_ratio"),
-    (dict(level_ratio=0), "QuantizerParams.level_ratio"),
-    (dict(u_min=-0.5), "QuantizerParams.u_min"),
-    (dict(levels=0), "QuantizerParams.levels"),
-    (dict(levels=9.5), "QuantizerParams.levels"),
-    (dict(levels=True), "QuantizerParams.levels"),
-    (dict(uq_step=0), "QuantizerParams.uq_step"),
-    (dict(n_nodes=0), "EstimatorParams.n_nodes"),
-    (dict(width=-1.5), "EstimatorParams.width"),
-    (dict(centers=[[0, 0]] * 3), "EstimatorParams.centers"),
-    (dict(Gamma=0), "EstimatorParams.Gamma"),
-    (dict(kappa=-0.1), "EstimatorParams.kappa"),
-    (dict(rho_0=(0.1, 0.1)), "FunnelParams.rho_0"),
-    (dict(rho_inf=0), "FunnelParams.rho_inf"),
-    (dict(eps_up=-1), "FunnelParams.eps_up"),
-    (dict(l=0), "FunnelParams.l"),
-    (dict(K=[[1, 2, 3]]), "PlantParams.K"),
-    (dict(D=[[0, 0], [0, float("nan")]]), "PlantParams.D"),
-    (dict(Omega_z="x"), "PlantParams.Omega_z"),
-    (dict(x_p0=(5.0, 0.0)), "PlantParams.x_p0"),
-    (dict(tua=0.1), "Config.replace"),
+    ({"tau": 0}, "DSCParams.tau"),
+    ({"tau": -0.1}, "DSCParams.tau"),
+    ({"tau": (0.1, 0.2, 0.3)}, "DSCParams.tau"),
+    ({"tau": "fast"}, "DSCParams.tau"),
+    ({"k1": (150, float("nan"))}, "LawParams.k1"),
+    ({"k2": -1}, "LawParams.k2"),
+    ({"beta1": 0}, "LawParams.beta1"),
+    ({"beta2": float("inf")}, "LawParams.beta2"),
+    ({"gain_mode": "fancy"}, "LawParams.gain_mode"),
+    ({"level_ratio": 1.0}, "QuantizerParams.level_ratio"),
+    ({"level_ratio": 0}, "QuantizerParams.level_ratio"),
+    ({"u_min": -0.5}, "QuantizerParams.u_min"),
+    ({"levels": 0}, "QuantizerParams.levels"),
+    ({"levels": 9.5}, "QuantizerParams.levels"),
+    ({"levels": True}, "QuantizerParams.levels"),
+    ({"uq_step": 0}, "QuantizerParams.uq_step"),
+    ({"n_nodes": 0}, "EstimatorParams.n_nodes"),
+    ({"width": -1.5}, "EstimatorParams.width"),
+    ({"centers": [[0, 0]] * 3}, "EstimatorParams.centers"),
+    ({"Gamma": 0}, "EstimatorParams.Gamma"),
+    ({"kappa": -0.1}, "EstimatorParams.kappa"),
+    ({"rho_0": (0.1, 0.1)}, "FunnelParams.rho_0"),
+    ({"rho_inf": 0}, "FunnelParams.rho_inf"),
+    ({"eps_up": -1}, "FunnelParams.eps_up"),
+    ({"l": 0}, "FunnelParams.l"),
+    ({"K": [[1, 2, 3]]}, "PlantParams.K"),
+    ({"D": [[0, 0], [0, float("nan")]]}, "PlantParams.D"),
+    ({"Omega_z": "x"}, "PlantParams.Omega_z"),
+    ({"x_p0": (5.0, 0.0)}, "PlantParams.x_p0"),
+    ({"tua": 0.1}, "Config.replace"),
 ]
 
 
-@pytest.mark.parametrize("change,param", BAD, ids=[f"{k}" for k, _ in ((list(c)[0], p) for c, p in BAD)])
+@pytest.mark.parametrize("change,param", BAD, ids=[f"{k}" for k, _ in ((next(iter(c)), p) for c, p in BAD)])
 def test_bad_parameters_name_themselves(paper, change, param):
     with pytest.raises(mg.ValidationError) as info:
         paper.replace(**change)

@@ -1,6 +1,5 @@
 """simulate(): the result type, its conversions and files, errors that say when, where and why."""
 
-import math
 
 import control as ct
 import numpy as np
@@ -131,21 +130,21 @@ def test_nonfinite_is_reported_by_the_control_engine_not_as_algebraic_loop(overf
 
 
 BAD_CALLS = [
-    (dict(engine="gpu"), "engine"),
-    (dict(mode="discrete"), "mode"),
-    (dict(T=0), "T"),
-    (dict(T=-1), "T"),
-    (dict(dt=0), "dt"),
-    (dict(dt=float("nan")), "dt"),
-    (dict(T=0.10005, dt=1e-4), "T"),
-    (dict(controller="lqr"), "controller"),
-    (dict(estimator="cnn"), "estimator"),
-    (dict(quantizer="mu-law"), "quantizer"),
-    (dict(on_violation="ignore"), "on_violation"),
-    (dict(stride=0), "stride"),
-    (dict(divergence_bound=-1), "divergence_bound"),
-    (dict(engine="control", mode="sampled"), "mode"),
-    (dict(engine="fast", params={"k1": 1}), "params"),
+    ({"engine": "gpu"}, "engine"),
+    ({"mode": "discrete"}, "mode"),
+    ({"T": 0}, "T"),
+    ({"T": -1}, "T"),
+    ({"dt": 0}, "dt"),
+    ({"dt": float("nan")}, "dt"),
+    ({"T": 0.10005, "dt": 1e-4}, "T"),
+    ({"controller": "lqr"}, "controller"),
+    ({"estimator": "cnn"}, "estimator"),
+    ({"quantizer": "mu-law"}, "quantizer"),
+    ({"on_violation": "ignore"}, "on_violation"),
+    ({"stride": 0}, "stride"),
+    ({"divergence_bound": -1}, "divergence_bound"),
+    ({"engine": "control", "mode": "sampled"}, "mode"),
+    ({"engine": "fast", "params": {"k1": 1}}, "params"),
 ]
 
 

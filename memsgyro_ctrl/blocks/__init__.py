@@ -13,6 +13,16 @@ from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
 from .reference import reference
 
 __all__ = [
-    "gyroscope", "gyroscope_linear", "reference", "ppc", "dsc_filter", "mlp_estimator", "rbf_estimator",
-    "ppc_law", "backstepping", "log_quantizer", "uniform_quantizer", "no_quantizer",
+    "backstepping",
+    "dsc_filter",
+    "gyroscope",
+    "gyroscope_linear",
+    "log_quantizer",
+    "mlp_estimator",
+    "no_quantizer",
+    "ppc",
+    "ppc_law",
+    "rbf_estimator",
+    "reference",
+    "uniform_quantizer",
 ]

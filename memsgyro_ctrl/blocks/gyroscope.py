@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 
 from ..kernels.plant import disturbance, lumped_disturbance, velocity_rate
-from ..signals import F, U_Q, X_P, X_V, XI, vec
+from ..signals import U_Q, X_P, X_V, XI, F, vec
 from ._common import check_choice
 
 

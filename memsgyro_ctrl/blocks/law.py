@@ -6,7 +6,23 @@ import control as ct
 import numpy as np
 
 from ..kernels.law import auxiliary_control, backstepping_law, quantized_law
-from ..signals import ABAR, ABAR_DOT, ALPHA, ALPHA_DOT, E_P, E_V, F_HAT, U, V, X_P, X_PD, X_PD_DDOT, X_PD_DOT, X_V, vec
+from ..signals import (
+    ABAR,
+    ABAR_DOT,
+    ALPHA,
+    ALPHA_DOT,
+    E_P,
+    E_V,
+    F_HAT,
+    X_P,
+    X_PD,
+    X_PD_DDOT,
+    X_PD_DOT,
+    X_V,
+    U,
+    V,
+    vec,
+)
 
 
 def law_params(cfg) -> dict:

@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 
 from ..kernels.funnel import ppc as _ppc
-from ..signals import ALPHA, E_P, RHO, X_P, X_PD, X_PD_DOT, Z, ZETA, vec
+from ..signals import ALPHA, E_P, RHO, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
 
 
 def ppc_params(cfg) -> dict:

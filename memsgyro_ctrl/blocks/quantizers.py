@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 
 from ..kernels.quantizers import log_quantize, uniform_quantize
-from ..signals import U, U_Q, vec
+from ..signals import U_Q, U, vec
 
 
 def quantizer_params(cfg) -> dict:

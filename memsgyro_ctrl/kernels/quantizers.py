@@ -40,15 +40,13 @@ def log_level_index(u, u_min, level_ratio, levels):
     # |u| in (u_r/(1+eta), u_r/(1-eta)]  <=>  r - 1 < ln(|u|(1+eta)/u_min)/ln(1/d) <= r
     eta = sector_bound(level_ratio)
     r = math.ceil(math.log(a * (1.0 + eta) / u_min) / -math.log(level_ratio))
-    if r < 1.0:
-        r = 1.0
+    r = max(r, 1.0)
     # the logarithm may round across an edge: settle r on the exact edges
     while r > 1.0 and not a > log_cell_lower(r, u_min, level_ratio):
         r -= 1.0
     while a > log_cell_lower(r + 1.0, u_min, level_ratio):
         r += 1.0
-    if r > levels:
-        r = levels
+    r = min(r, levels)
     return r
 
 
