@@ -380,6 +380,8 @@ class OrbitFloquet:
         Times of the frozen-time eigenvalue samples over the period.
     frozen_max_re : ndarray
         ``max Re eig A(t)`` at those times (the frozen-time stability indicator).
+    frozen_eigs : ndarray (m, n)
+        All eigenvalues of ``A(t)`` at those times.
     """
 
     orbit: PeriodicOrbit
@@ -388,6 +390,7 @@ class OrbitFloquet:
     qr_exponents: np.ndarray
     frozen_t: np.ndarray
     frozen_max_re: np.ndarray
+    frozen_eigs: np.ndarray
     info: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
@@ -437,6 +440,7 @@ def orbit_floquet(cfg: Config, estimator: str = "mlp", n_settle: int = 3, n_step
     qr = qr_exponents(props, orb.period, n_periods_qr)
     h = orb.period / n_steps
     tf = orb.t0 + (np.arange(0, n_steps, max(1, n_steps // 600)) + 0.5) * h
-    fmax = np.array([np.linalg.eigvals(A(tk)).real.max() for tk in tf])
-    return OrbitFloquet(orbit=orb, result=res, check=chk, qr_exponents=qr, frozen_t=tf, frozen_max_re=fmax,
+    feig = np.array([np.linalg.eigvals(A(tk)) for tk in tf])
+    return OrbitFloquet(orbit=orb, result=res, check=chk, qr_exponents=qr, frozen_t=tf,
+                        frozen_max_re=feig.real.max(axis=1), frozen_eigs=feig,
                         info={"n_steps": n_steps, "check": check, "rtol": rtol, "n_periods_qr": n_periods_qr})

@@ -202,7 +202,7 @@ class FrozenLinearization:
         for k, t in enumerate(self.times):
             m = self.margins[k]
             ev = np.linalg.eigvals(self.closed[k].A)
-            row = {"t": float(t), "max_re_pole": float(ev.real.max())}
+            row = {"t": float(t), "max_re_pole": float(ev.real.max()), "nominal_stable": m["nominal_stable"]}
             for i in range(2):
                 a = m["axes"][i]
                 row |= {f"gm{i + 1}_db": a["gm_db"], f"pm{i + 1}_deg": a["pm_deg"], f"wgc{i + 1}": a["wgc"],
@@ -228,14 +228,19 @@ def loop_at_a_time(G: ct.StateSpace, i: int) -> ct.StateSpace:
     return ct.ss(Li.A, Li.B, Li.C, Li.D, inputs=[f"{U_Q}[{i}]"], outputs=[f"-{U}[{i}]"], name=f"L{i + 1}")
 
 
-def _margins_siso(Li, omega):
-    frd = ct.frd(Li, omega)
-    gm, pm, _sm, wpc, wgc, _wms = ct.stability_margins(frd)
-    resp = Li(1j * omega)
+def _loop_response(resp, i):
+    """``L_i(jw)`` from ``G(jw)`` (2, 2, nw): channel ``j`` closed by ``u_q[j] = u[j]``."""
+    j = 1 - i
+    return -(resp[i, i] + resp[i, j] * resp[j, i] / (1.0 - resp[j, j]))
+
+
+def _margins_siso(Lresp, omega):
+    gm, pm, _sm, wpc, wgc, _wms = ct.stability_margins(ct.frd(Lresp, omega))
+    d = np.abs(1 + Lresp)
     return {
         "gm": float(gm), "gm_db": float(20 * np.log10(gm)) if np.isfinite(gm) and gm > 0 else math.inf,
-        "pm_deg": float(pm), "sm": float(np.min(np.abs(1 + resp))), "wpc": float(wpc), "wgc": float(wgc),
-        "wms": float(omega[np.argmin(np.abs(1 + resp))]),
+        "pm_deg": float(pm), "sm": float(d.min()), "wpc": float(wpc), "wgc": float(wgc),
+        "wms": float(omega[np.argmin(d)]), "response": Lresp,
     }
 
 
@@ -256,7 +261,8 @@ def loop_margins(G: ct.StateSpace, eta, omega=None) -> dict:
     dict
         ``axes``: per input channel (loop at a time), ``gm`` (absolute), ``gm_db``, ``pm_deg``,
         ``wgc``, ``wpc`` (rad/s, from ``control.stability_margins`` on the grid; ``inf``/``nan``
-        when there is no crossing) and ``sm = min |1 + L_i(jw)|``; ``S_peak_db`` and ``w_S_peak``:
+        when there is no crossing; ``gm < 1`` is a gain-decrease margin), ``sm = min |1 + L_i(jw)|``
+        and ``response`` (``L_i(jw)`` on the grid); ``S_peak_db`` and ``w_S_peak``:
         peak of ``sigma_max(S(jw))``, ``S = (I + L)^-1``; ``T_peak``: peak of ``sigma_max(T(jw))``;
         ``circle_margin = 1 / (max(eta) T_peak)`` and ``circle_ok = circle_margin > 1``
         (circle criterion for the sector ``[1 - eta, 1 + eta]``, valid when the nominal closed
@@ -281,7 +287,7 @@ def loop_margins(G: ct.StateSpace, eta, omega=None) -> dict:
     T_peak = float(s_T.max())
     circle = 1.0 / (eta.max() * T_peak) if eta.max() > 0 else math.inf
     return {
-        "axes": [_margins_siso(loop_at_a_time(G, i), omega) for i in range(2)],
+        "axes": [_margins_siso(_loop_response(resp, i), omega) for i in range(2)],
         "S_peak": float(s_S[kS]), "S_peak_db": float(20 * np.log10(s_S[kS])), "w_S_peak": float(omega[kS]),
         "T_peak": T_peak, "w_T_peak": float(omega[int(np.argmax(s_T))]), "sigma_S": s_S, "sigma_T": s_T,
         "circle_margin": float(circle), "circle_ok": bool(nominal_stable and circle > 1.0),

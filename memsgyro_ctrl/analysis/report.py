@@ -1,0 +1,195 @@
+"""The whole linear analysis as figures and tables (what ``memsgyro analyze`` writes)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+
+import control as ct
+import numpy as np
+
+from ..errors import ValidationError
+from ..params import Config
+from .describing import LogQuantizerNonlinearity, describing_function_numeric
+from .floquet import orbit_floquet
+from .linearize import frozen_linearization
+from .plant import coriolis_coupling, resonances
+
+__all__ = ["FIGURES", "analyze", "describing_function_checks"]
+
+#: The figures :func:`analyze` writes, by file name.
+FIGURES = ("plant_bode.png", "loop_bode.png", "margins_along_orbit.png", "circle_check.png",
+           "describing_function.png", "floquet.png")
+
+
+def describing_function_checks(cfg: Config, axis: int = 0, amplitudes=(0.3, 0.5, 0.6, 1.0, 3.0, 10.0, 100.0, 1e4)):
+    """Exact DF of the LQ against the numerical Fourier coefficient and ``control.describing_function``.
+
+    Returns a list of rows ``{A, exact, fourier, control, exact_bounded}``.
+    """
+    Fu = LogQuantizerNonlinearity(cfg.quantizer.u_min[axis], cfg.quantizer.level_ratio[axis], None)
+    Fb = LogQuantizerNonlinearity.from_config(cfg, axis)
+    rows = []
+    for A in amplitudes:
+        rows.append({
+            "A": float(A), "exact": Fu.describing_function(A), "fourier": describing_function_numeric(Fu, A, 200000),
+            "control": float(np.real(np.ravel(ct.describing_function(Fu, A, num_points=4000, try_method=False))[0])),
+            "exact_bounded": Fb.describing_function(A),
+        })
+    return rows
+
+
+def _write_csv(path, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _fmt(v, nd=4):
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, complex):
+        return f"{v.real:.{nd}g}{v.imag:+.{nd}g}j"
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.{nd}g}"
+    return str(v)
+
+
+def _md_table(rows, cols, heads=None):
+    heads = heads or cols
+    out = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(cols)]
+    out += ["| " + " | ".join(_fmt(r[c]) for c in cols) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", n_points: int = 24,
+            t_from: float = 0.5, quick: bool = False, overwrite: bool = True, verbose: bool = False) -> dict:
+    """Run the linear analysis and write its figures (PNG) and tables (CSV, Markdown) into ``out``.
+
+    Parameters
+    ----------
+    cfg : Config, optional
+        Default ``presets.paper()``.
+    out : path
+        Output directory (created).
+    n_points : int
+        Points of the frozen-time linearisation over one reference period from ``t_from``.
+    t_from : float
+        First point (after the funnel's transient).
+    quick : bool
+        Smaller grids: the Floquet check by grid refinement instead of Radau, fewer steps.
+    overwrite : bool
+        Replace existing files.
+    verbose : bool
+        Print progress.
+
+    Returns
+    -------
+    dict
+        ``resonances``, ``frozen`` (FrozenLinearization), ``floquet`` (OrbitFloquet), ``df``
+        (rows of :func:`describing_function_checks`), ``files`` (written paths).
+    """
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..presets import paper
+    from . import plots
+
+    cfg = paper() if cfg is None else cfg
+    if not isinstance(cfg, Config):
+        raise ValidationError("cfg", type(cfg).__name__, "a memsgyro_ctrl.Config")
+    out = os.fspath(out)
+    os.makedirs(out, exist_ok=True)
+    files = []
+
+    def save(fig, name):
+        path = os.path.join(out, name)
+        if os.path.exists(path) and not overwrite:
+            raise FileExistsError(f"{path} exists; pass overwrite=True (or --force) to replace it.")
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(path)
+
+    def say(msg):
+        if verbose:
+            print(msg, flush=True)
+
+    say("plant ...")
+    res = resonances(cfg)
+    cc = coriolis_coupling(cfg, res.damped)
+    save(plots.plot_plant_bode(cfg), "plant_bode.png")
+    res_rows = [{"mode": ("drive" if k == 0 else "sense"), "sqrt_eig_K": res.undamped[k],
+                 "sqrt_K_ii": res.uncoupled[k], "pole_imag": res.damped[k], "damping_ratio": res.damping_ratio[k],
+                 "bode_peak": res.peaks[k], "peak_gain_db": res.peak_gain_db[k],
+                 "rel_asym_P21_P12": cc["rel_asym"][k]} for k in range(2)]
+
+    say("frozen-time linearisation ...")
+    fl = frozen_linearization(cfg, t_from=t_from, n_points=n_points)
+    save(plots.plot_loop_bode(fl), "loop_bode.png")
+    save(plots.plot_margins(fl), "margins_along_orbit.png")
+    save(plots.plot_circle_check(fl), "circle_check.png")
+    fr_rows = fl.table()
+
+    say("describing function ...")
+    df_rows = describing_function_checks(cfg)
+    save(plots.plot_describing_function(cfg), "describing_function.png")
+
+    say("Floquet analysis of the periodic orbit ...")
+    of = orbit_floquet(cfg, n_steps=3000 if quick else 6000, check="refine" if quick else "solve_ivp",
+                       rtol=1e-8)
+    save(plots.plot_floquet(of, fl), "floquet.png")
+    r = of.result
+    fq_rows = [{"k": k + 1, "multiplier": complex(r.multipliers[k]), "abs": float(abs(r.multipliers[k])),
+                "exponent": complex(r.exponents[k]), "check_exponent": complex(of.check.exponents[k]),
+                "qr_exponent": float(of.qr_exponents[k]), "resolved": bool(r.resolved[k])}
+               for k in range(r.multipliers.size)]
+
+    for name, rows in (("resonances.csv", res_rows), ("frozen_margins.csv", fr_rows),
+                       ("describing_function.csv", df_rows), ("floquet.csv", fq_rows)):
+        path = os.path.join(out, name)
+        _write_csv(path, rows)
+        files.append(path)
+
+    s = of.summary()
+    eta = fl.eta
+    md = [
+        f"# Linear analysis of the loop, configuration `{cfg.name}`", "",
+        "Time is the model's nondimensional time; frequencies in rad/s of it.", "",
+        "## Plant resonances (u_q -> x_p)", "",
+        _md_table(res_rows, list(res_rows[0].keys()),
+                  ["mode", "sqrt eig K", "sqrt K_ii", "Im pole", "zeta", "Bode peak", "peak [dB]",
+                   "|P21-P12|/|P| at peak"]),
+        "",
+        (f"## Frozen-time loops at the plant input (quantizer as gain 1; sector [1-eta, 1+eta], "
+        f"eta = {eta[0]:.5f}, {eta[1]:.5f})"), "",
+        _md_table(fr_rows, ["t", "max_re_pole", "nominal_stable", "pm1_deg", "gm1_db", "pm2_deg", "gm2_db", "sm1", "sm2", "S_peak_db",
+                            "T_peak", "circle_margin", "circle_ok"],
+                  ["t [s]", "max Re pole", "stable", "PM1 [deg]", "GM1 [dB]", "PM2 [deg]", "GM2 [dB]", "min|1+L1|",
+                   "min|1+L2|", "peak S [dB]", "peak T", "1/(eta peak T)", "circle ok"]),
+        "",
+        "## Periodic orbit (reference only, disturbance off): Floquet", "",
+        (f"Period T = {s['period']:.6f} s from t0 = {s['t0']:.4f} s; periodicity of the run "
+        f"max|x(t0+T) - x(t0)| = {s['periodicity']:.2e}. Spectral radius of the monodromy matrix "
+        f"{s['spectral_radius']:.4g}: decay rate -ln(max|mu|)/T = {s['decay_rate']:.4f} 1/s "
+        f"(check: {s['decay_rate_check']:.4f} 1/s, {of.info['check']}); QR leading exponent "
+        f"{s['qr_leading_exponent']:.4f} 1/s. Frozen time along the same orbit: max Re eig A(t) reaches "
+        f"{s['frozen_max_re_max']:.2f} 1/s, is > 0 over {100 * s['frozen_unstable_fraction']:.1f} % of the period, "
+        f"mean {s['frozen_max_re_mean']:.2f} 1/s."), "",
+        _md_table(fq_rows, ["k", "abs", "exponent", "check_exponent", "qr_exponent", "resolved"],
+                  ["k", "|mu|", "ln(mu)/T", "check", "QR exponent", "resolved"]),
+        "",
+        "## Describing function of the LQ (axis 1)", "",
+        _md_table(df_rows, ["A", "exact", "fourier", "control", "exact_bounded"],
+                  ["A", "N(A) exact", "Fourier (midpoint)", "control.describing_function", f"N = {cfg.quantizer.levels}"]),
+        "",
+    ]
+    path = os.path.join(out, "analysis_summary.md")
+    with open(path, "w") as fh:
+        fh.write("\n".join(md))
+    files.append(path)
+    return {"resonances": res, "frozen": fl, "floquet": of, "df": df_rows, "files": files}
