@@ -20,6 +20,7 @@ from .params import (
 from .simulate import SimulationResult, simulate
 
 # --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
+from . import plotting, study  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -33,8 +33,18 @@ from .errors import ValidationError
 from .kernels.quantizers import log_cell_lower, log_quantize
 
 __all__ = [
-    "STYLE", "new_figure", "save_figure", "draw_funnel", "quantizer_levels", "tracking_errors", "tracking",
-    "disturbance_estimate", "quantized_input", "comparison", "funnel_audit", "estimator_cost",
+    "STYLE",
+    "comparison",
+    "disturbance_estimate",
+    "draw_funnel",
+    "estimator_cost",
+    "funnel_audit",
+    "new_figure",
+    "quantized_input",
+    "quantizer_levels",
+    "save_figure",
+    "tracking",
+    "tracking_errors",
 ]
 
 #: Matplotlib settings of every figure of the toolbox (applied inside :func:`new_figure`).
@@ -87,11 +97,16 @@ def save_figure(fig: Figure, path_stem, formats=("png", "svg")) -> list[str]:
     """Write ``fig`` as ``path_stem.png`` and ``path_stem.svg``; return the paths written.
 
     Existing files of the same name are replaced: the caller decides whether that is allowed
-    (``memsgyro reproduce`` writes into a fresh staging directory).
+    (``memsgyro reproduce`` writes into a fresh staging directory). The figure's layout is
+    computed once, at the first save, and then kept fixed.
     """
     stem = os.fspath(path_stem)
     out = []
     with _style():
+        if fig.get_layout_engine() is not None:
+            # lay the figure out once, then keep that layout for every format (one layout pass, not one per file)
+            fig.canvas.draw()
+            fig.set_layout_engine("none")
         for ext in formats:
             p = f"{stem}.{ext}"
             fig.savefig(p, dpi=200 if ext == "png" else None)
@@ -184,13 +199,14 @@ def tracking_errors(res, t_steady: float | None = None, title: str | None = None
         ax.plot(res.t, res.e_p[:, i], color=C_MAIN, label=f"$e_{{p{i + 1}}}$")
         ax.set_ylabel(f"$e_{{p{i + 1}}}$")
         ax.set_title(f"Tracking error, {AXIS_NAMES[i]}")
-        ax.legend(loc="upper right")
+        ax.legend(loc="lower right")
         ax2 = axes[i, 1]
         ax2.plot(res.t[m], res.e_p[m, i], color=C_MAIN, lw=0.8, label=f"$e_{{p{i + 1}}}$")
         ax2.set_ylabel(f"$e_{{p{i + 1}}}$")
         ax2.set_title(f"Steady state, {AXIS_NAMES[i]}")
-        ax2.annotate(f"funnel at $\\pm${res.config.funnel.rho_inf[i]:g}, off this scale", xy=(0.02, 0.04),
-                     xycoords="axes fraction", fontsize=7, color="0.3")
+        ax2.annotate(f"funnel at $\\pm${res.config.funnel.rho_inf[i]:g}, off this scale", xy=(0.02, 0.95),
+                     xycoords="axes fraction", fontsize=7, color="0.3", va="top",
+                     bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none", "alpha": 0.85})
         ax2.set_xlim(t0, t1)
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
@@ -259,7 +275,7 @@ def quantized_input(res, window: float = 0.005, t_zoom: float | None = None, tit
         ax.set_yscale("symlog", linthresh=10.0)
         ax.set_ylabel(f"$u_{i + 1}$, $Q(u_{i + 1})$")
         ax.set_title(f"Control input, {AXIS_NAMES[i]}")
-        ax.legend(loc="upper right", ncols=2)
+        ax.legend(loc="lower center", ncols=2)
         ax = axes[i, 1]
         seg = np.concatenate([res.u[m, i], res.u_q[m, i]])
         lo, hi = float(seg.min()), float(seg.max())
@@ -326,8 +342,8 @@ def comparison(runs: dict, t_transient: float = 0.1, t_steady: float | None = No
         axr.set_ylabel(f"$e_{{p{i + 1}}}$")
         axl.set_title(f"Transient, {AXIS_NAMES[i]}")
         axr.set_title(f"Steady state, {AXIS_NAMES[i]}")
-        axl.legend(loc="upper right")
-        axr.legend(loc="best", ncols=len(labels))
+        axl.legend(loc="lower right")
+        axr.legend(loc="best")
         axr.margins(y=0.25)
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
@@ -351,32 +367,36 @@ def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> F
     if not runs:
         raise ValidationError("runs", runs, "a non-empty dict of label -> SimulationResult")
     fig, axes = new_figure(3, 1, row_height=1.75)
+    fig.set_figheight(fig.get_figheight() + 0.9)
     colours = [C_ALT, "tab:orange", "tab:purple", C_MAIN]
     first = next(iter(runs.values()))
     f = first.config.funnel
     for i in range(2):
         ax = axes[i, 0]
-        ax.axhline(f.eps_up[i], color=C_FUNNEL, ls="--", lw=0.9, label=r"bounds $\varepsilon_{up}$, $-\varepsilon_{lo}$")
+        ax.axhline(f.eps_up[i], color=C_FUNNEL, ls="--", lw=0.9,
+                   label=r"bounds $\varepsilon_{up}$, $-\varepsilon_{lo}$" if i == 0 else None)
         ax.axhline(-f.eps_lo[i], color=C_FUNNEL, ls="--", lw=0.9)
         for k, (lab, r) in enumerate(runs.items()):
             m = r.window(0, t_max)
             c = colours[k % 4]
-            ax.plot(r.t[m], r.zeta[m, i], color=c, lw=1.0, label=lab)
             v = r.violation
+            if v and v.get("kind") == "funnel":
+                lab = f"{lab}: leaves at t = {v['t']:.4g} s (axis {v['axis']})"
+            elif r.completed:
+                lab = f"{lab}: stays inside"
+            ax.plot(r.t[m], r.zeta[m, i], color=c, lw=1.0, label=lab if i == 0 else None)
             if v and v.get("kind") == "funnel" and v["axis"] == i + 1 and v["t"] <= t_max:
                 ax.plot([v["t"]], [v["zeta"]], marker="x", ms=7, mew=1.6, color=c, ls="none")
-                ax.annotate(f"leaves at t = {v['t']:.4g} s", xy=(v["t"], v["zeta"]), xytext=(8, 6),
-                            textcoords="offset points", fontsize=7, color=c)
         ax.set_xlim(0, t_max)
         ax.set_ylabel(rf"$\zeta_{i + 1} = e_{{p{i + 1}}}/\rho_{i + 1}$")
         ax.set_title(f"Normalised error, {AXIS_NAMES[i]}")
         ax.set_ylim(-1.25 * f.eps_lo[i], 1.25 * f.eps_up[i])
-    axes[0, 0].legend(loc="upper right", ncols=2)
+    fig.legend(loc="outside lower center", ncols=1)
     ax = axes[2, 0]
     for k, (lab, r) in enumerate(runs.items()):
         m = r.window(0, t_max)
         c = colours[k % 4]
-        ax.plot(r.t[m], np.abs(r.u[m, 1]), color=c, lw=0.9, label=lab)
+        ax.plot(r.t[m], np.abs(r.u[m, 1]), color=c, lw=0.9)
     tops = sorted({(r.config.quantizer.levels, r.config.quantizer.top_level[1]) for r in runs.values()},
                   key=lambda x: x[1])
     for k, (N, top) in enumerate(tops):
@@ -399,9 +419,10 @@ def estimator_cost(table, title: str | None = None) -> Figure:
     ----------
     table : pandas.DataFrame
         Columns ``estimator`` ("MLP"/"RBFNN"), ``nodes``, ``update_time_ns``,
-        ``steady_std_e_p1``, ``steady_std_e_p2`` (as made by :mod:`memsgyro_ctrl.study`).
+        ``steady_std_e_p1``, ``steady_std_e_p2`` and optionally ``weights_time_ns`` (as made
+        by :mod:`memsgyro_ctrl.study`).
     """
-    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p1", "steady_std_e_p2"}
+    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p1", "steady_std_e_p2"}  # weights_time_ns optional
     if not need <= set(table.columns):
         raise ValidationError("table", sorted(table.columns), f"a table with the columns {sorted(need)}")
     fig, axes = new_figure(1, 3, row_height=2.3)
@@ -409,18 +430,21 @@ def estimator_cost(table, title: str | None = None) -> Figure:
     for name, g in table.groupby("estimator", sort=False):
         g = g.sort_values("nodes")
         c = colours.get(name, "0.3")
-        axes[0, 0].plot(g["nodes"], g["update_time_ns"], marker="o", ms=3.5, color=c, label=name)
+        axes[0, 0].plot(g["nodes"], g["update_time_ns"], marker="o", ms=3.5, color=c, label=f"{name}, whole update")
+        if "weights_time_ns" in g:
+            axes[0, 0].plot(g["nodes"], g["weights_time_ns"], marker="s", ms=3, ls="--", color=c,
+                            label=f"{name}, weight step")
         axes[0, 1].plot(g["nodes"], g["steady_std_e_p1"], marker="o", ms=3.5, color=c, label=name)
         axes[0, 2].plot(g["nodes"], g["steady_std_e_p2"], marker="o", ms=3.5, color=c, label=name)
     axes[0, 0].set_ylabel("Time of one update (ns)")
-    axes[0, 0].set_title("Estimator update cost")
-    axes[0, 1].set_ylabel(r"std $e_{p1}$")
-    axes[0, 1].set_title("Steady accuracy, drive axis")
-    axes[0, 2].set_ylabel(r"std $e_{p2}$")
-    axes[0, 2].set_title("Steady accuracy, sense axis")
+    axes[0, 0].set_title("Cost of one update")
+    axes[0, 1].set_ylabel(r"steady std $e_{p1}$")
+    axes[0, 1].set_title("Accuracy, drive axis")
+    axes[0, 2].set_ylabel(r"steady std $e_{p2}$")
+    axes[0, 2].set_title("Accuracy, sense axis")
     for ax in axes[0]:
         ax.set_xscale("log")
         ax.set_xlabel("Number of nodes n")
-        ax.legend()
+        ax.legend(fontsize=6.5)
     axes[0, 0].set_yscale("log")
     return _finish(fig, title)

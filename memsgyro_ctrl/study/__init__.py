@@ -32,8 +32,19 @@ from ..errors import ValidationError
 from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
 from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
 
-__all__ = ["reproduce", "run_study", "Study", "StudySettings", "FULL", "QUICK", "claims", "make_tables",
-           "FIGURES", "TABLES", "MANIFEST"]
+__all__ = [
+    "FIGURES",
+    "FULL",
+    "MANIFEST",
+    "QUICK",
+    "TABLES",
+    "Study",
+    "StudySettings",
+    "claims",
+    "make_tables",
+    "reproduce",
+    "run_study",
+]
 
 MANIFEST = "manifest.json"
 

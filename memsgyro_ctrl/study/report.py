@@ -12,7 +12,7 @@ from .. import metrics, plotting
 from . import tables as T
 from .runs import Study
 
-__all__ = ["FIGURES", "make_figures", "make_tables", "claims", "render_report"]
+__all__ = ["FIGURES", "claims", "make_figures", "make_tables", "render_report"]
 
 #: File stem -> what the figure shows (used as its caption).
 FIGURES = {
@@ -48,7 +48,7 @@ def make_figures(study: Study, fig_dir: str) -> dict:
         "fig6_quantized_input": plotting.quantized_input(main, t_zoom=s.t_steady,
                                                          title=f"Logarithmic quantization of the input {tag}"),
         "fig7_backstepping": plotting.comparison(
-            {"proposed (PPC + DSC + LQ)": main, "backstepping [7] (same k1, k2)": study.run("backstepping")},
+            {"proposed (PPC, DSC, LQ)": main, "backstepping [7]": study.run("backstepping")},
             t_transient=min(0.1, s.T), t_steady=s.t_steady, title=f"Proposed scheme against backstepping {tag}"),
         "table3_estimators": plotting.estimator_cost(T.table3(study), title="MLP against RBFNN"),
         "audit_funnel": plotting.funnel_audit(
@@ -150,8 +150,10 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     elif all(better):
         verdict = "partly supported"
         slow = [str(i + 1) for i in range(2) if not faster[i]]
-        ev += (f"; the steady accuracy is better on both axes, but the proposed scheme does not settle faster "
-               f"on axis {', '.join(slow)}, and it overshoots where backstepping does not")
+        where = f"axis {slow[0]}" if len(slow) == 1 else "either axis"
+        ev += f"; the steady accuracy is better on both axes, but the proposed scheme does not settle faster on {where}"
+        if all(p.loc[i, "overshoot"] > b.loc[i, "overshoot"] for i in (1, 2)):
+            ev += " and it overshoots more than backstepping (the funnel allows it; backstepping has no funnel)"
     else:
         verdict = "not supported"
     out.append({"claim": "Faster and better tracking than backstepping with the same gains (Fig. 7).",
@@ -165,24 +167,35 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     r_upd = np.array([t3.loc[("MLP", n), "update_time_ns"] / t3.loc[("RBFNN", n), "update_time_ns"] for n in ns])
     r_w = np.array([t3.loc[("MLP", n), "weights_time_ns"] / t3.loc[("RBFNN", n), "weights_time_ns"] for n in ns])
     nmax = ns[-1]
+    n_tab = 10 if 10 in ns else ns[0]
     acc_ok = bool(np.all(ratio_acc < 1.25))
+    acc_tab = bool(np.all(ratio_acc[ns.index(n_tab)] < 1.25))
+    cheap = bool(np.all(r_upd < 0.5))
     ev = (f"steady std of e_p, MLP / RBFNN: {ratio_acc[:, 0].min():.2f}-{ratio_acc[:, 0].max():.2f} (axis 1), "
-          f"{ratio_acc[:, 1].min():.2f}-{ratio_acc[:, 1].max():.2f} (axis 2) over n = {', '.join(map(str, ns))}; "
+          f"{ratio_acc[:, 1].min():.2f}-{ratio_acc[:, 1].max():.2f} (axis 2) over n = {', '.join(map(str, ns))} "
+          f"(at Table 1's n = {n_tab}: {ratio_acc[ns.index(n_tab), 0]:.2f} / {ratio_acc[ns.index(n_tab), 1]:.2f}); "
           f"adapted parameters 2 against 2n; measured time of one whole update (basis + weight step), MLP / RBFNN: "
           f"{r_upd.min():.2f}-{r_upd.max():.2f} (at n = {nmax}: {t3.loc[('MLP', nmax), 'update_time_ns']:.0f} ns "
           f"against {t3.loc[('RBFNN', nmax), 'update_time_ns']:.0f} ns); the weight step alone: "
           f"{r_w.min():.2f}-{r_w.max():.2f} ({t3.loc[('MLP', nmax), 'weights_time_ns']:.1f} ns against "
           f"{t3.loc[('RBFNN', nmax), 'weights_time_ns']:.1f} ns at n = {nmax})")
-    if acc_ok and np.all(r_upd < 0.5):
+    notes = []
+    if not acc_ok:
+        notes.append("accuracy: the MLP is within 25% of the RBFNN (or better) at "
+                     + ("Table 1's n" if acc_tab else "some n") + " but 25% or more worse on at least one axis "
+                     "at some other n; neither is consistently more accurate")
+    if not cheap:
+        notes.append("cost: the MLP adapts 1 number per axis instead of n and its weight step is a fraction of "
+                     "the RBFNN's, but both evaluate the same n Gaussian basis functions (11) at every update and "
+                     "that dominates, so the whole update is not a fraction of the RBFNN's")
+    if acc_ok and cheap:
         verdict = "supported"
-    elif acc_ok:
+    elif acc_ok or cheap or acc_tab:
         verdict = "partly supported"
-        ev += ("; the MLP adapts 1 number per axis instead of n and its weight step is a fraction of the RBFNN's, "
-               "but both must evaluate the same n Gaussian basis functions (11) at every update, and that dominates: "
-               "the whole update is not a fraction of the RBFNN's")
     else:
         verdict = "not supported"
-        ev += "; the MLP is less accurate by 25% or more at some n"
+    if notes:
+        ev += "; " + "; ".join(notes)
     out.append({"claim": "The MLP is as accurate as the RBFNN at a fraction of the computational cost (Table 3).",
                 "verdict": verdict, "evidence": ev + "."})
 

@@ -21,7 +21,7 @@ from ..errors import ValidationError
 from ..simulate import SimulationResult, simulate
 from .timing import TIMING_METHOD, update_time
 
-__all__ = ["StudySettings", "FULL", "QUICK", "Study", "run_study", "study_steps"]
+__all__ = ["FULL", "QUICK", "Study", "StudySettings", "run_study", "study_steps"]
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,9 @@ class StudySettings:
     main_mode : {"sampled", "continuous"}
         Fast-engine mode of Figs 3-7, Table 3 and the audit (Table 2 uses both).
     timing_iters, timing_repeats : int
-        Updates per timed loop and number of timed loops of Table 3 (see :mod:`.timing`).
+        Basis evaluations per timed loop (a loop has ``max(2000, timing_iters / n)`` updates,
+        so every loop takes about the same time) and number of timed loops of Table 3
+        (see :mod:`.timing`).
     name : str
         ``"full"`` or ``"quick"`` (written into the outputs).
     """
@@ -49,8 +51,8 @@ class StudySettings:
     t_steady: float = 0.5
     node_counts: tuple = (5, 10, 20, 50, 100, 200)
     main_mode: str = "sampled"
-    timing_iters: int = 200_000
-    timing_repeats: int = 7
+    timing_iters: int = 2_000_000
+    timing_repeats: int = 5
     name: str = "full"
 
     def __post_init__(self):
@@ -84,7 +86,7 @@ class StudySettings:
 #: The full study: the paper's horizon and every node count of Table 3.
 FULL = StudySettings()
 #: A smaller study for tests: 0.3 s, three node counts, shorter timing loops.
-QUICK = StudySettings(T=0.3, t_steady=0.15, node_counts=(5, 10, 20), timing_iters=20_000, timing_repeats=3,
+QUICK = StudySettings(T=0.3, t_steady=0.15, node_counts=(5, 10, 20), timing_iters=200_000, timing_repeats=3,
                       name="quick")
 
 
@@ -143,18 +145,18 @@ def study_steps(settings: StudySettings):
     mm = settings.main_mode
     steps = []
     for mode in ("sampled", "continuous"):
-        steps.append((f"proposed_{mode}", f"proposed scheme, LQ, {mode}", dict(cfg=cfg, mode=mode)))
-        steps.append((f"nolq_{mode}", f"proposed scheme without LQ, {mode}", dict(cfg=cfg, mode=mode, quantizer=None)))
-    steps.append(("backstepping", "backstepping, same gains, no LQ", dict(cfg=cfg, mode=mm, controller="backstepping",
-                                                                            quantizer=None)))
+        steps.append((f"proposed_{mode}", f"proposed scheme, LQ, {mode}", {"cfg": cfg, "mode": mode}))
+        steps.append((f"nolq_{mode}", f"proposed scheme without LQ, {mode}", {"cfg": cfg, "mode": mode, "quantizer": None}))
+    steps.append(("backstepping", "backstepping, same gains, no LQ", {"cfg": cfg, "mode": mm, "controller": "backstepping",
+                                                                            "quantizer": None}))
     for n in settings.node_counts:
         c = cfg.replace(n_nodes=n)
         for est in ("mlp", "rbf"):
-            steps.append((f"{est}_n{n}", f"{est.upper()} with {n} nodes", dict(cfg=c, mode=mm, estimator=est)))
+            steps.append((f"{est}_n{n}", f"{est.upper()} with {n} nodes", {"cfg": c, "mode": mm, "estimator": est}))
     for key, (label, c) in _audit_configs(printed).items():
-        steps.append((f"audit_{key}", label, dict(cfg=c, mode=mm)))
+        steps.append((f"audit_{key}", label, {"cfg": c, "mode": mm}))
     other = "continuous" if mm == "sampled" else "sampled"
-    steps.append((f"audit_printed_{other}", f"Table 1 as printed, {other}", dict(cfg=printed, mode=other)))
+    steps.append((f"audit_printed_{other}", f"Table 1 as printed, {other}", {"cfg": printed, "mode": other}))
     return steps
 
 
@@ -187,9 +189,10 @@ def run_study(settings: StudySettings = FULL, progress=None) -> Study:
     t0 = time.perf_counter()
     rows = []
     cfg = study.cfg
-    kw = dict(width=cfg.estimator.width, Gamma=cfg.estimator.Gamma[0], kappa=cfg.estimator.kappa[0],
-              n_iter=settings.timing_iters, repeats=settings.timing_repeats)
+    kw = {"width": cfg.estimator.width, "Gamma": cfg.estimator.Gamma[0], "kappa": cfg.estimator.kappa[0],
+              "repeats": settings.timing_repeats}
     for n in settings.node_counts:
+        kw["n_iter"] = max(2000, settings.timing_iters // n)
         for est, label in (("mlp", "MLP"), ("rbf", "RBFNN")):
             rows.append({"estimator": label, "nodes": n,
                          "update_time_ns": 1e9 * update_time(est, n, part="update", **kw),

@@ -13,8 +13,15 @@ import pandas as pd
 from .. import metrics, presets
 from .runs import Study
 
-__all__ = ["table2", "table3", "backstepping_table", "audit_table", "deviations_table", "to_markdown",
-           "estimation_error"]
+__all__ = [
+    "audit_table",
+    "backstepping_table",
+    "deviations_table",
+    "estimation_error",
+    "table2",
+    "table3",
+    "to_markdown",
+]
 
 
 def _steady(study: Study, res, fn):

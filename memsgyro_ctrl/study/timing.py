@@ -26,7 +26,7 @@ from ..errors import ValidationError
 from ..kernels.estimators import basis, basis_sq_norm, mlp_rate, rbf_rate
 from ..params import default_centers
 
-__all__ = ["update_time", "TIMING_METHOD"]
+__all__ = ["TIMING_METHOD", "update_time"]
 
 TIMING_METHOD = (
     "time of one estimator update on one axis (basis (11) plus one explicit step of the weight law; "
