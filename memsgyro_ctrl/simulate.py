@@ -213,6 +213,17 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
     -------
     SimulationResult
 
+    Notes
+    -----
+    The paper's loop is stiff in its first tens of milliseconds: law (45) has a boundary layer
+    whose local gain reaches 1e7 while |u| is above 1e4. Without a quantizer
+    ``engine="control"`` gets through the 0.2 s transient in about 8 s with
+    ``method="LSODA"`` (40 s with RK45). With the quantizer, the continuous-time loop switches
+    between levels faster than any adaptive step can follow in that transient, and no solver
+    of ``solve_ivp`` gets through it in reasonable time; use the control engine with the
+    quantizer on a smooth start (``cfg.replace(x_p0=(0, 0), x_v0=(4.17, 0))``), or the fast
+    engine, whose fixed step is the discretisation of a digital controller.
+
     Examples
     --------
     >>> import memsgyro_ctrl as mg
