@@ -316,7 +316,7 @@ def periodic_orbit(cfg: Config, estimator: str = "mlp", n_settle: int = 3, sampl
 
 
 def orbit_jacobian(cfg: Config, orbit: PeriodicOrbit | None = None, estimator: str = "mlp", source: str = "engine",
-                   eps: float = 1e-6):
+                   eps: float | None = None):
     """``A(t) = df/dx`` of the closed loop (quantizer as gain 1) at ``(t, x*(t))``.
 
     Parameters
@@ -328,8 +328,10 @@ def orbit_jacobian(cfg: Config, orbit: PeriodicOrbit | None = None, estimator: s
         ``"engine"``: central differences of the fused compiled right-hand side (fast);
         ``"control"``: ``control.linearize`` of :func:`memsgyro_ctrl.build_closed_loop`
         (slow, ~100x; the reference the tests hold the engine's against).
-    eps : float
-        Relative difference step.
+    eps : float, optional
+        Difference step: relative central step for ``"engine"`` (default 1e-7), absolute
+        forward step of ``control.linearize`` for ``"control"`` (default 1e-8). The law's
+        boundary layer curves the loop sharply (see :func:`~.linearize.frozen_linearization`).
 
     Returns
     -------
@@ -339,6 +341,7 @@ def orbit_jacobian(cfg: Config, orbit: PeriodicOrbit | None = None, estimator: s
     check_choice("source", source, ("engine", "control"))
     if source == "engine":
         f = _EngineRHS(cfg, estimator)
+        eps = 1e-7 if eps is None else float(eps)
 
         def A_tx(t, x):
             x = np.asarray(x, float)
@@ -354,6 +357,7 @@ def orbit_jacobian(cfg: Config, orbit: PeriodicOrbit | None = None, estimator: s
         import control as ct
 
         sys = build_closed_loop(cfg, "ppc", estimator, quantizer=None)
+        eps = 1e-8 if eps is None else float(eps)
 
         def A_tx(t, x):
             return ct.linearize(sys, np.asarray(x, float), [], t=float(t), eps=eps).A

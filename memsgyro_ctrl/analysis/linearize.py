@@ -297,7 +297,7 @@ def loop_margins(G: ct.StateSpace, eta, omega=None) -> dict:
 
 def frozen_linearization(cfg: Config, times=None, controller: str = "ppc", estimator: str = "mlp",
                          t_from: float = 0.5, t_to: float | None = None, n_points: int = 8, dt: float = 1e-5,
-                         omega=None, eps: float = 1e-6) -> FrozenLinearization:
+                         omega=None, eps: float = 1e-8) -> FrozenLinearization:
     """Linearise the closed loop (quantizer as gain) at points of its orbit, with ``control.linearize``.
 
     Parameters
@@ -315,8 +315,10 @@ def frozen_linearization(cfg: Config, times=None, controller: str = "ppc", estim
     omega : array_like, optional
         Frequency grid of the margins (rad/s).
     eps : float
-        Finite-difference step of ``control.linearize`` (its Jacobian is a central... forward
-        difference; 1e-6 is its default and is well inside the law's boundary layer here).
+        Step of ``control.linearize``'s forward differences. The law's boundary layer makes the
+        loop sharply curved on the sense axis (an entry of A of about -3e5 changes by 6 % between
+        central differences of step 1e-4 and 1e-6), so the default is 1e-8, below
+        python-control's 1e-6 (whose error there is about 2e-3 of the largest entry).
 
     Returns
     -------
