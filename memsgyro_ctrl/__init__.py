@@ -21,6 +21,7 @@ from .simulate import SimulationResult, simulate
 
 # --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
 from . import plotting, study  # noqa: E402
+from . import analysis  # noqa: E402
 
 __version__ = "0.1.0"
 
