@@ -20,6 +20,7 @@ from .params import (
 from .simulate import SimulationResult, simulate
 
 # --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
+from .batch import BatchResult, simulate_batch  # noqa: E402
 from . import plotting, study  # noqa: E402
 from . import analysis  # noqa: E402
 

@@ -112,79 +112,6 @@ SIG_NONE, SIG_CHECK, SIG_ALL = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, i):
-    """Axis ``i`` of :func:`evaluate_into`: writes its rates into ``dx`` and its signals into
-    ``sig``; returns ``(guarded, Q(u) or the held input, xi)``. Inlined, so that the two axes
-    are two straight-line blocks the compiler can interleave."""
-    n = centers.shape[0]
-    ne = 1 if est == 0 else n
-    guarded = 0
-    b = NG + i * NA
-    xp = x[i]
-    xv = x[2 + i]
-    xpd, xpdd, xpddd = reference(t, p[b + REF_AMP], p[b + REF_FREQ])
-    s0 = 6 + i * ne
-    # estimator output (22) or (10): depends on the state only
-    if est == 0:
-        hsq = basis_sq_norm(xp, xv, centers, p[b + WIDTH])
-        F_hat = mlp_output(x[s0], hsq)
-    else:
-        hsq = 0.0
-        basis(xp, xv, centers, p[b + WIDTH], h)
-        F_hat = rbf_output(x[s0:s0 + n], h)
-    if ctrl == 0:
-        e_p, rho, zeta, z, alpha = ppc(t, xp, xpd, xpdd, p[b + RHO0], p[b + RHOINF], p[b + L],
-                                       p[b + EPSLO], p[b + EPSUP], p[b + K1])
-        if not inside(zeta, (1.0 - ZETA_GUARD) * p[b + EPSLO], (1.0 - ZETA_GUARD) * p[b + EPSUP]):
-            guarded = 1
-        abar = x[4 + i]
-        abar_dot = dsc_rate(alpha, abar, p[b + TAU])  # (27)
-        e_v = xv - abar  # e_v = x_v - abar
-        v = auxiliary_control(e_v, F_hat, abar_dot, p[b + K2])  # (43)
-        u = quantized_law(e_v, v, p[b + UMIN], p[b + BETA1], p[b + BETA2], p[b + G])  # (45)
-        dx[4 + i] = abar_dot
-    else:
-        rho = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[0]
-        e_p = xp - xpd
-        zeta = e_p / rho
-        z = e_p
-        u, alpha, e_v, abar_dot = backstepping_law(e_p, xv, xpdd, xpddd, F_hat, p[b + K1], p[b + K2])
-        abar = alpha
-        v = 0.0
-        dx[4 + i] = 0.0
-    # estimator update (23) or the RBFNN law
-    if est == 0:
-        dx[s0] = mlp_rate(x[s0], e_v, hsq, p[b + GAMMA], p[b + KAPPA])
-    else:
-        rbf_rate(x[s0:s0 + n], e_v, h, p[b + GAMMA], p[b + KAPPA], dx[s0:s0 + n])
-    if hold:
-        uq = uq_hold[i]
-    else:
-        uq = quantize(quant, u, p[b + UMIN], p[b + LR], p[b + LEVELS], p[b + UQSTEP])
-    xi = disturbance(t, p[b + DCA], p[b + DCF], p[b + DSA], p[b + DSF])  # (60)
-    if level >= SIG_CHECK:
-        sig[S_RHO, i] = rho
-        sig[S_EP, i] = e_p
-        sig[S_ZETA, i] = zeta
-        sig[S_U, i] = u
-        sig[S_UQ, i] = uq
-    if level == SIG_ALL:
-        sig[S_XPD, i] = xpd
-        sig[S_XPDD, i] = xpdd
-        sig[S_XPDDD, i] = xpddd
-        sig[S_RHOD, i] = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[1]
-        sig[S_Z, i] = z
-        sig[S_ALPHA, i] = alpha
-        sig[S_ABAR, i] = abar
-        sig[S_ABARD, i] = abar_dot
-        sig[S_EV, i] = e_v
-        sig[S_FHAT, i] = F_hat
-        sig[S_V, i] = v
-        sig[S_XI, i] = xi
-    return guarded, uq, xi
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def evaluate_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level):
     """Closed-loop right-hand side at ``(t, x)`` into ``dx``; signals into ``sig`` by ``level``.
 
@@ -194,8 +121,82 @@ def evaluate_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h,
     (sampled mode) instead of ``Q(u)`` of this evaluation. Returns the number of axes on
     which the error transform's guard was active (zeta outside the funnel).
     """
-    g0, uq0, xi0 = _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, 0)
-    g1, uq1, xi1 = _axis_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h, level, 1)
+    n = centers.shape[0]
+    ne = 1 if est == 0 else n
+    guarded = 0
+    uq0 = 0.0
+    uq1 = 0.0
+    xi0 = 0.0
+    xi1 = 0.0
+    for i in range(2):
+        b = NG + i * NA
+        xp = x[i]
+        xv = x[2 + i]
+        xpd, xpdd, xpddd = reference(t, p[b + REF_AMP], p[b + REF_FREQ])
+        s0 = 6 + i * ne
+        # estimator output (22) or (10): depends on the state only
+        if est == 0:
+            hsq = basis_sq_norm(xp, xv, centers, p[b + WIDTH])
+            F_hat = mlp_output(x[s0], hsq)
+        else:
+            hsq = 0.0
+            basis(xp, xv, centers, p[b + WIDTH], h)
+            F_hat = rbf_output(x[s0:s0 + n], h)
+        if ctrl == 0:
+            e_p, rho, zeta, z, alpha = ppc(t, xp, xpd, xpdd, p[b + RHO0], p[b + RHOINF], p[b + L],
+                                           p[b + EPSLO], p[b + EPSUP], p[b + K1])
+            if not inside(zeta, (1.0 - ZETA_GUARD) * p[b + EPSLO], (1.0 - ZETA_GUARD) * p[b + EPSUP]):
+                guarded += 1
+            abar = x[4 + i]
+            abar_dot = dsc_rate(alpha, abar, p[b + TAU])  # (27)
+            e_v = xv - abar  # e_v = x_v - abar
+            v = auxiliary_control(e_v, F_hat, abar_dot, p[b + K2])  # (43)
+            u = quantized_law(e_v, v, p[b + UMIN], p[b + BETA1], p[b + BETA2], p[b + G])  # (45)
+            dx[4 + i] = abar_dot
+        else:
+            rho = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[0]
+            e_p = xp - xpd
+            zeta = e_p / rho
+            z = e_p
+            u, alpha, e_v, abar_dot = backstepping_law(e_p, xv, xpdd, xpddd, F_hat, p[b + K1], p[b + K2])
+            abar = alpha
+            v = 0.0
+            dx[4 + i] = 0.0
+        # estimator update (23) or the RBFNN law
+        if est == 0:
+            dx[s0] = mlp_rate(x[s0], e_v, hsq, p[b + GAMMA], p[b + KAPPA])
+        else:
+            rbf_rate(x[s0:s0 + n], e_v, h, p[b + GAMMA], p[b + KAPPA], dx[s0:s0 + n])
+        if hold:
+            uq = uq_hold[i]
+        else:
+            uq = quantize(quant, u, p[b + UMIN], p[b + LR], p[b + LEVELS], p[b + UQSTEP])
+        xi = disturbance(t, p[b + DCA], p[b + DCF], p[b + DSA], p[b + DSF])  # (60)
+        if i == 0:
+            uq0 = uq
+            xi0 = xi
+        else:
+            uq1 = uq
+            xi1 = xi
+        if level >= SIG_CHECK:
+            sig[S_RHO, i] = rho
+            sig[S_EP, i] = e_p
+            sig[S_ZETA, i] = zeta
+            sig[S_U, i] = u
+            sig[S_UQ, i] = uq
+        if level == SIG_ALL:
+            sig[S_XPD, i] = xpd
+            sig[S_XPDD, i] = xpdd
+            sig[S_XPDDD, i] = xpddd
+            sig[S_RHOD, i] = performance(t, p[b + RHO0], p[b + RHOINF], p[b + L])[1]
+            sig[S_Z, i] = z
+            sig[S_ALPHA, i] = alpha
+            sig[S_ABAR, i] = abar
+            sig[S_ABARD, i] = abar_dot
+            sig[S_EV, i] = e_v
+            sig[S_FHAT, i] = F_hat
+            sig[S_V, i] = v
+            sig[S_XI, i] = xi
     F1, F2 = lumped_disturbance(x[0], x[1], x[2], x[3], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
                                 p[8], xi0, xi1)  # (2)
     if level == SIG_ALL:
@@ -205,7 +206,7 @@ def evaluate_into(t, x, p, centers, ctrl, est, quant, hold, uq_hold, dx, sig, h,
     dx[1] = x[3]
     dx[2] = velocity_rate(uq0, F1)
     dx[3] = velocity_rate(uq1, F2)
-    return g0 + g1
+    return guarded
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -236,6 +237,27 @@ def _check(t, x, sig, p, ctrl, bound):
             if not inside(sig[S_ZETA, i], p[b + EPSLO], p[b + EPSUP]):
                 return STATUS_FUNNEL, i, sig[S_ZETA, i]
     return STATUS_OK, 0, 0.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h):
+    """One classical RK4 step from ``(t, x)`` whose first stage ``k1`` is already evaluated:
+    stages 2-4 (signals not recorded) and the update of ``x`` in place. Returns the
+    number of guarded evaluations."""
+    nx = x.shape[0]
+    guarded = 0
+    for j in range(nx):
+        xs[j] = x[j] + 0.5 * dt * k1[j]
+    guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k2, sig_s, h, SIG_NONE)
+    for j in range(nx):
+        xs[j] = x[j] + 0.5 * dt * k2[j]
+    guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k3, sig_s, h, SIG_NONE)
+    for j in range(nx):
+        xs[j] = x[j] + dt * k3[j]
+    guarded += evaluate_into(t + dt, xs, p, centers, ctrl, est, quant, hold, uq, k4, sig_s, h, SIG_NONE)
+    for j in range(nx):
+        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    return guarded
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -286,17 +308,7 @@ def run_one(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bou
         if hold:
             uq[0] = sig[S_UQ, 0]
             uq[1] = sig[S_UQ, 1]
-        for j in range(nx):
-            xs[j] = x[j] + 0.5 * dt * k1[j]
-        guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k2, sig_s, h, SIG_NONE)
-        for j in range(nx):
-            xs[j] = x[j] + 0.5 * dt * k2[j]
-        guarded += evaluate_into(t + 0.5 * dt, xs, p, centers, ctrl, est, quant, hold, uq, k3, sig_s, h, SIG_NONE)
-        for j in range(nx):
-            xs[j] = x[j] + dt * k3[j]
-        guarded += evaluate_into(t + dt, xs, p, centers, ctrl, est, quant, hold, uq, k4, sig_s, h, SIG_NONE)
-        for j in range(nx):
-            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
     info[0] = STATUS_OK
     info[4] = guarded
     info[5] = rec
@@ -315,3 +327,122 @@ def record_length(n_steps: int, stride: int) -> int:
     if n_steps % stride:
         m += 1
     return m
+
+
+# ---------------------------------------------------------------------------- metrics inside the loop
+#: Layout of the per-scenario metrics vector written by :func:`run_metrics`. Per-axis
+#: entries are pairs (axis 1, axis 2).
+METRICS = (
+    "status", "step", "where", "value", "guarded", "points", "transmissions_1", "transmissions_2",
+    "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2", "funnel_margin_1", "funnel_margin_2",
+    "peak_u_1", "peak_u_2", "steady_points",
+)
+NMET = len(METRICS)
+(M_STATUS, M_STEP, M_WHERE, M_VALUE, M_GUARDED, M_POINTS, M_TRANS, _M_TRANS2, M_STD, _M_STD2, M_MAX, _M_MAX2,
+ M_MARGIN, _M_MARGIN2, M_PEAKU, _M_PEAKU2, M_NSTEADY) = range(NMET)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def run_metrics(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out):
+    """Integrate one scenario as :func:`run_one` does, keeping only its figures of merit.
+
+    The trajectory is the same as ``run_one``'s (the same evaluations in the same order);
+    instead of recording it, the loop accumulates into ``out`` (length ``NMET``, layout
+    ``METRICS``) what :mod:`memsgyro_ctrl.metrics` computes from a full record:
+
+    - ``transmissions``: samples of ``u_q`` at ``t_k < T`` that differ from the previous
+      one, the first counted (``metrics.transmissions``);
+    - ``steady_std`` / ``steady_max``: population standard deviation (Welford's update) and
+      largest ``|e_p|`` over ``t >= t_from``; ``steady_points`` samples were in that window;
+    - ``funnel_margin``: ``min_t min(eps_up - zeta, zeta + eps_lo)`` over every point;
+    - ``peak_u``: largest ``|u|``.
+
+    Every accepted point is checked (non-finite, divergence beyond ``bound``, funnel); the
+    first failing one stops the run with ``status``, ``step`` (its index), ``where`` (axis
+    0/1 for the funnel, state index for the others) and ``value`` set, with the metrics
+    covering the run up to that point (as ``simulate(..., on_violation="stop")`` would).
+    """
+    nx = x0.shape[0]
+    n = centers.shape[0]
+    x = x0.copy()
+    xs = np.empty(nx)
+    k1 = np.empty(nx)
+    k2 = np.empty(nx)
+    k3 = np.empty(nx)
+    k4 = np.empty(nx)
+    sig = np.zeros((NSIG, 2))
+    sig_s = np.zeros((NSIG, 2))
+    h = np.empty(n)
+    uq = np.zeros(2)
+    hold = mode == 1
+    guarded = 0
+    cnt = 0
+    mean = np.zeros(2)
+    m2 = np.zeros(2)
+    emax = np.zeros(2)
+    margin = np.full(2, np.inf)
+    peak = np.zeros(2)
+    prev = np.zeros(2)
+    trans = np.zeros(2)
+    status = STATUS_OK
+    where = 0
+    val = 0.0
+    k_last = n_steps
+    for k in range(n_steps + 1):
+        t = t0 + k * dt
+        guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h, SIG_CHECK)
+        steady = t >= t_from - 1e-12
+        if steady:
+            cnt += 1
+        for i in range(2):
+            b = NG + i * NA
+            zeta = sig[S_ZETA, i]
+            mg = min(p[b + EPSUP] - zeta, zeta + p[b + EPSLO])
+            if not mg >= margin[i]:  # NaN propagates
+                margin[i] = mg
+            au = abs(sig[S_U, i])
+            if not au <= peak[i]:
+                peak[i] = au
+            if steady:
+                e = sig[S_EP, i]
+                d = e - mean[i]
+                mean[i] += d / cnt
+                m2[i] += d * (e - mean[i])
+                if not abs(e) <= emax[i]:
+                    emax[i] = abs(e)
+        status, where, val = _check(t, x, sig, p, ctrl, bound)
+        if status != STATUS_OK:
+            k_last = k
+            break
+        if k == n_steps:
+            break
+        for i in range(2):
+            q = sig[S_UQ, i]
+            if k == 0 or q != prev[i]:
+                trans[i] += 1.0
+            prev[i] = q
+        if hold:
+            uq[0] = sig[S_UQ, 0]
+            uq[1] = sig[S_UQ, 1]
+        guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
+    out[M_STATUS] = status
+    out[M_STEP] = k_last if status != STATUS_OK else -1
+    out[M_WHERE] = where
+    out[M_VALUE] = val
+    out[M_GUARDED] = guarded
+    out[M_POINTS] = k_last + 1
+    out[M_NSTEADY] = cnt
+    for i in range(2):
+        out[M_TRANS + i] = trans[i]
+        out[M_STD + i] = math.sqrt(m2[i] / cnt) if cnt > 0 else np.nan
+        out[M_MAX + i] = emax[i] if cnt > 0 else np.nan
+        out[M_MARGIN + i] = margin[i]
+        out[M_PEAKU + i] = peak[i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+def run_batch_metrics(P, C, X0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out):
+    """:func:`run_metrics` over a leading batch axis, scenarios spread over threads
+    (``P``: B x NPAR, ``C``: B x n x 2, ``X0``: B x nx, ``out``: B x NMET)."""
+    for b in numba.prange(P.shape[0]):
+        run_metrics(P[b], C[b], X0[b], ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out[b])

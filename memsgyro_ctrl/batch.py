@@ -1,0 +1,332 @@
+"""Batches in the fast engine: B scenarios of one structure in one compiled call.
+
+A batch is a list of configurations that share the loop's structure (controller,
+estimator, quantizer, mode, and the number of estimator nodes) but may differ in every
+parameter and initial state. :func:`simulate_batch` packs them into one parameter matrix
+and runs them in one call of the engine (:func:`memsgyro_ctrl.engine.run_batch` or
+:func:`memsgyro_ctrl.engine.run_batch_metrics`), the scenarios spread over threads.
+
+Two ways to record:
+
+- ``record="full"``: every signal of every scenario, as one
+  :class:`~memsgyro_ctrl.SimulationResult` each, identical to what :func:`simulate` returns
+  for that configuration (``B x T/dt`` samples of 44 values: fine for tens of scenarios);
+- ``record="metrics"``: only the figures of merit, accumulated inside the compiled loop
+  (transmissions, steady std and max of ``e_p``, funnel margin, peak ``|u|``, status): a few
+  numbers a scenario, so that B = 1000 needs kilobytes, not gigabytes.
+
+A scenario that fails (leaves the funnel, turns non-finite, diverges) never aborts the
+batch: its status, time, axis and value are recorded in its row, and its metrics cover the
+run up to that point.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import engine as _eng
+from . import metrics as _metrics
+from .closed_loop import _check_structure
+from .errors import ValidationError
+from .params import Config
+from .simulate import _check_positive, _raise_or_stop, _result_from_engine, _state_name, _steps
+
+__all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_row", "simulate_batch"]
+
+RECORDS = ("full", "metrics")
+
+#: Engine status codes by name, as they appear in the ``status`` column.
+STATUS_NAMES = {_eng.STATUS_OK: "ok", _eng.STATUS_FUNNEL: "funnel", _eng.STATUS_NONFINITE: "nonfinite",
+                _eng.STATUS_DIVERGED: "diverged"}
+
+#: Columns of the metrics table, in order (``_1`` drive axis, ``_2`` sense axis).
+METRIC_COLUMNS = (
+    "status", "t_violation", "violation_axis", "violation_where", "violation_value",
+    "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
+    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2", "steady_points", "guarded_evaluations",
+)
+
+#: Full records above this many bytes are refused (use ``record="metrics"``).
+FULL_RECORD_LIMIT_BYTES = 2 * 1024**3
+
+
+@dataclass
+class BatchResult:
+    """What :func:`simulate_batch` returns.
+
+    Attributes
+    ----------
+    metrics : pandas.DataFrame
+        One row per scenario (index ``0 .. B-1``), columns ``METRIC_COLUMNS``: ``status``
+        (``"ok"``, ``"funnel"``, ``"nonfinite"``, ``"diverged"``), ``t_violation`` (s, NaN
+        when ok), ``violation_axis`` (1 or 2 for a funnel violation, else 0),
+        ``violation_where`` (the state or axis named), ``violation_value`` (zeta for the
+        funnel), then the figures of merit per axis. ``steady_std``/``steady_max`` are NaN
+        exactly when ``steady_points`` is 0 (the run stopped before ``t_from``).
+    results : list of SimulationResult or None
+        With ``record="full"``: one result per scenario, stopped at its failure if it
+        failed (``result.violation`` set). ``None`` with ``record="metrics"``.
+    configs : list of Config
+    info : dict
+        ``wall_time_s``, ``B``, ``n_steps``, the structure and the settings.
+    """
+
+    metrics: object
+    results: list | None
+    configs: list
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.configs)
+
+    def __getitem__(self, b):
+        """Scenario ``b``: its :class:`SimulationResult` (``record="full"`` only)."""
+        if self.results is None:
+            raise ValidationError("BatchResult[...]", b, "used on a batch run with record='full'",
+                                  hint="This batch kept only metrics: see BatchResult.metrics.")
+        return self.results[b]
+
+    @property
+    def in_funnel(self) -> np.ndarray:
+        """Boolean per scenario: the run reached T with every check passed."""
+        return (self.metrics["status"] == "ok").to_numpy()
+
+    def __repr__(self) -> str:
+        ok = int(self.in_funnel.sum())
+        return (f"BatchResult(B={len(self)}, record={self.info.get('record')}, ok={ok}/{len(self)}, "
+                f"wall={self.info.get('wall_time_s', math.nan):.3g} s)")
+
+
+def _as_configs(cfgs) -> list:
+    if isinstance(cfgs, Config):
+        return [cfgs]
+    try:
+        out = list(cfgs)
+    except TypeError:
+        raise ValidationError("cfgs", type(cfgs).__name__, "a list of memsgyro_ctrl.Config") from None
+    if not out:
+        raise ValidationError("cfgs", cfgs, "a non-empty list of memsgyro_ctrl.Config")
+    for k, c in enumerate(out):
+        if not isinstance(c, Config):
+            raise ValidationError(f"cfgs[{k}]", type(c).__name__, "a memsgyro_ctrl.Config (e.g. mg.presets.paper())")
+    n0 = out[0].estimator.n_nodes
+    for k, c in enumerate(out):
+        if c.estimator.n_nodes != n0:
+            raise ValidationError(
+                f"cfgs[{k}].n_nodes", c.estimator.n_nodes,
+                f"the same as every configuration of the batch (cfgs[0].n_nodes = {n0})",
+                hint="A batch runs one structure: group configurations by n_nodes and run one batch per group.",
+            )
+    return out
+
+
+def pack_batch(cfgs, controller: str, estimator: str):
+    """The engine's arrays of a batch: ``P`` (B x NPAR), ``C`` (B x n x 2), ``X0`` (B x nx)."""
+    P = np.stack([_eng.pack_params(c) for c in cfgs])
+    C = np.stack([np.asarray(c.estimator.centers, float) for c in cfgs])
+    X0 = np.stack([_eng.initial_state(c, controller, estimator) for c in cfgs])
+    return np.ascontiguousarray(P), np.ascontiguousarray(C), np.ascontiguousarray(X0)
+
+
+def _where_name(status: int, where: int, estimator: str, cfg: Config) -> str:
+    if status == _eng.STATUS_OK:
+        return ""
+    if status == _eng.STATUS_FUNNEL:
+        return f"zeta[{int(where)}]"
+    ne = 1 if estimator == "mlp" else cfg.estimator.n_nodes
+    return _state_name(int(where), estimator, ne)
+
+
+def metrics_row(out: np.ndarray, dt: float, estimator: str, cfg: Config) -> dict:
+    """One row of the metrics table from the engine's metrics vector ``out`` (``engine.METRICS``)."""
+    E = _eng
+    status = int(out[E.M_STATUS])
+    failed = status != E.STATUS_OK
+    return {
+        "status": STATUS_NAMES[status],
+        "t_violation": float(out[E.M_STEP]) * dt if failed else math.nan,
+        "violation_axis": int(out[E.M_WHERE]) + 1 if status == E.STATUS_FUNNEL else 0,
+        "violation_where": _where_name(status, int(out[E.M_WHERE]), estimator, cfg),
+        "violation_value": float(out[E.M_VALUE]) if failed else math.nan,
+        "transmissions_1": int(out[E.M_TRANS]), "transmissions_2": int(out[E.M_TRANS + 1]),
+        "steady_std_1": float(out[E.M_STD]), "steady_std_2": float(out[E.M_STD + 1]),
+        "steady_max_1": float(out[E.M_MAX]), "steady_max_2": float(out[E.M_MAX + 1]),
+        "funnel_margin_1": float(out[E.M_MARGIN]), "funnel_margin_2": float(out[E.M_MARGIN + 1]),
+        "peak_u_1": float(out[E.M_PEAKU]), "peak_u_2": float(out[E.M_PEAKU + 1]),
+        "steady_points": int(out[E.M_NSTEADY]), "guarded_evaluations": int(out[E.M_GUARDED]),
+    }
+
+
+def _row_from_result(res, t_from: float) -> dict:
+    """The metrics row of a full record (the same figures, from :mod:`memsgyro_ctrl.metrics`)."""
+    v = res.violation
+    status = "ok" if v is None else v["kind"]
+    steady = res.window(t_from)
+    n_steady = int(steady.sum())
+    std = _metrics.steady_std(res, t_from) if n_steady else np.full(2, math.nan)
+    mx = _metrics.steady_max(res, t_from) if n_steady else np.full(2, math.nan)
+    tr = _metrics.transmissions(res)
+    fm = _metrics.funnel_margin(res)
+    pu = np.abs(res.u).max(axis=0)
+    if v is None:
+        where, axis, value = "", 0, math.nan
+    elif v["kind"] == "funnel":
+        where, axis, value = f"zeta[{v['axis'] - 1}]", int(v["axis"]), float(v["zeta"])
+    else:
+        where, axis, value = str(v.get("where", "")), 0, math.nan
+    return {
+        "status": status, "t_violation": math.nan if v is None else float(v["t"]), "violation_axis": axis,
+        "violation_where": where, "violation_value": value,
+        "transmissions_1": int(tr[0]), "transmissions_2": int(tr[1]),
+        "steady_std_1": float(std[0]), "steady_std_2": float(std[1]),
+        "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
+        "funnel_margin_1": float(fm[0]), "funnel_margin_2": float(fm[1]),
+        "peak_u_1": float(pu[0]), "peak_u_2": float(pu[1]),
+        "steady_points": n_steady, "guarded_evaluations": int(res.info.get("guarded_stage_evaluations", 0)),
+    }
+
+
+def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuous", controller: str = "ppc",
+                   estimator: str = "mlp", quantizer: str | None = "log", *, record: str = "full",
+                   t_from: float = 0.5, stride: int = 1, divergence_bound: float = 1e9,
+                   parallel: bool = True) -> BatchResult:
+    """Run B scenarios of one structure in one compiled call of the fast engine.
+
+    Parameters
+    ----------
+    cfgs : sequence of Config
+        The scenarios. They may differ in every parameter and initial state, but must share
+        ``n_nodes`` (the size of the estimator's state).
+    T, dt, mode, controller, estimator, quantizer
+        As for :func:`memsgyro_ctrl.simulate` with ``engine="fast"``; one structure for all.
+    record : {"full", "metrics"}
+        ``"full"``: every signal of every scenario (``BatchResult.results``);
+        ``"metrics"``: only the figures of merit, computed inside the compiled loop.
+    t_from : float
+        Start of the steady-state window of ``steady_std``/``steady_max`` (s, ``0 <= t_from <= T``).
+    stride : int
+        ``record="full"``: keep every ``stride``-th sample (the metrics of the table then
+        use those samples, as :mod:`memsgyro_ctrl.metrics` would). Must be 1 with ``"metrics"``.
+    divergence_bound : float
+        A state of larger magnitude counts as divergence.
+    parallel : bool
+        Spread the scenarios over numba's threads (``numba.set_num_threads`` sets how many);
+        ``False`` runs them one after the other in this thread (useful inside a process pool).
+
+    Returns
+    -------
+    BatchResult
+        ``.metrics`` (a pandas table, one row per scenario) and, for ``record="full"``,
+        ``.results`` (one :class:`SimulationResult` per scenario, the same arrays as
+        :func:`simulate` gives for that configuration).
+
+    Raises
+    ------
+    ValidationError
+        For a bad argument, configurations of different ``n_nodes``, or a full record that
+        would need more than 2 GiB (use ``record="metrics"``).
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> cfg = mg.presets.paper()
+    >>> cfgs = [cfg.replace(level_ratio=d) for d in (0.8, 0.9)]
+    >>> out = mg.simulate_batch(cfgs, T=0.05, dt=1e-4, record="metrics", t_from=0.02)
+    >>> list(out.metrics["status"])
+    ['ok', 'ok']
+    """
+    cfgs = _as_configs(cfgs)
+    if mode not in _eng.MODES:
+        raise ValidationError("mode", mode, f"one of {list(_eng.MODES)}")
+    if record not in RECORDS:
+        raise ValidationError("record", record, f"one of {list(RECORDS)}")
+    _check_structure(controller, estimator, quantizer)
+    if quantizer == "none":
+        quantizer = None
+    T = _check_positive("T", T)
+    dt = _check_positive("dt", dt)
+    n_steps = _steps(T, dt)
+    divergence_bound = _check_positive("divergence_bound", divergence_bound)
+    try:
+        t_from = float(t_from)
+    except (TypeError, ValueError):
+        raise ValidationError("t_from", t_from, f"a number in [0, T = {T:g}]") from None
+    if not (0.0 <= t_from <= T):
+        raise ValidationError("t_from", t_from, f"a number in [0, T = {T:g}]")
+    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+        raise ValidationError("stride", stride, "a whole number >= 1")
+    if record == "metrics" and stride != 1:
+        raise ValidationError("stride", stride, "1 with record='metrics' (the in-loop metrics use every sample)")
+    if not isinstance(parallel, (bool, np.bool_)):
+        raise ValidationError("parallel", parallel, "True or False")
+
+    B = len(cfgs)
+    P, C, X0 = pack_batch(cfgs, controller, estimator)
+    codes = (_eng.CONTROLLERS[controller], _eng.ESTIMATORS[estimator], _eng.QUANTIZERS[quantizer], _eng.MODES[mode])
+    info = {"B": B, "n_steps": n_steps, "dt": dt, "T": T, "mode": mode, "controller": controller,
+            "estimator": estimator, "quantizer": quantizer, "record": record, "t_from": t_from,
+            "parallel": bool(parallel)}
+    t0 = _time.perf_counter()
+    if record == "metrics":
+        out = np.zeros((B, _eng.NMET))
+        if parallel:
+            _eng.run_batch_metrics(P, C, X0, *codes, 0.0, dt, n_steps, t_from, divergence_bound, out)
+        else:
+            for b in range(B):
+                _eng.run_metrics(P[b], C[b], X0[b], *codes, 0.0, dt, n_steps, t_from, divergence_bound, out[b])
+        info["wall_time_s"] = _time.perf_counter() - t0
+        rows = [metrics_row(out[b], dt, estimator, cfgs[b]) for b in range(B)]
+        return BatchResult(metrics=_table(rows), results=None, configs=cfgs, info=info)
+
+    m = _eng.record_length(n_steps, stride)
+    nx = X0.shape[1]
+    need = B * m * (nx + 2 * _eng.NSIG) * 8
+    if need > FULL_RECORD_LIMIT_BYTES:
+        raise ValidationError(
+            "record", record, f"'metrics' for this batch: a full record of B = {B} scenarios of {m} samples "
+            f"needs {need / 1024**3:.1f} GiB (the limit is {FULL_RECORD_LIMIT_BYTES / 1024**3:.0f} GiB)",
+            hint="Pass record='metrics' (figures of merit computed in the loop) or a larger stride.",
+        )
+    out_x = np.zeros((B, m, nx))
+    out_sig = np.zeros((B, m, _eng.NSIG, 2))
+    out_info = np.zeros((B, 6))
+    if parallel:
+        _eng.run_batch(P, C, X0, *codes, 0.0, dt, n_steps, int(stride), divergence_bound, out_x, out_sig, out_info)
+    else:
+        for b in range(B):
+            _eng.run_one(P[b], C[b], X0[b], *codes, 0.0, dt, n_steps, int(stride), divergence_bound, out_x[b],
+                         out_sig[b], out_info[b])
+    wall = _time.perf_counter() - t0
+    info["wall_time_s"] = wall
+    idx = np.arange(0, n_steps + 1, stride)
+    if idx[-1] != n_steps:
+        idx = np.append(idx, n_steps)
+    results, rows = [], []
+    disc = (f"{'RK4, quantizer at every stage' if mode == 'continuous' else 'zero-order hold of Q(u), RK4 within each sample'}"
+            f", dt={dt:g}")
+    for b, cfg in enumerate(cfgs):
+        rec = int(out_info[b, 5])
+        res = _result_from_engine(cfg, idx[:rec] * dt, out_x[b, :rec], out_sig[b, :rec], controller, estimator,
+                                  quantizer, "fast", mode, dt)
+        res.info.update({"wall_time_s": wall / B, "guarded_stage_evaluations": int(out_info[b, 4]),
+                         "divergence_bound": divergence_bound, "discretisation": disc, "batch_index": b})
+        status = int(out_info[b, 0])
+        if status != _eng.STATUS_OK:
+            kind = STATUS_NAMES[status]
+            where = int(out_info[b, 2]) if kind == "funnel" else _state_name(
+                int(out_info[b, 2]), estimator, 1 if estimator == "mlp" else cfg.estimator.n_nodes)
+            res = _raise_or_stop(res, kind, rec - 1, where, out_info[b, 3], "stop", cfg,
+                                 ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, batch scenario {b})")
+        results.append(res)
+        rows.append(_row_from_result(res, t_from))
+    return BatchResult(metrics=_table(rows), results=results, configs=cfgs, info=info)
+
+
+def _table(rows):
+    import pandas as pd
+
+    return pd.DataFrame(rows, columns=list(METRIC_COLUMNS))
