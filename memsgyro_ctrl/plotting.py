@@ -292,6 +292,7 @@ def quantized_input(res, window: float = 0.005, t_zoom: float | None = None, tit
         ax.plot(res.t[m], res.u[m, i], color=C_ALT, lw=0.9, label=f"$u_{i + 1}$")
         ax.plot(res.t[m], res.u_q[m, i], color=C_MAIN, lw=1.0, label=f"$Q(u_{i + 1})$", drawstyle="steps-post")
         ax.set_ylim(lo - pad, hi + 3.5 * pad)
+        ax.set_ylabel(f"$u_{i + 1}$, $Q(u_{i + 1})$")
         ax.set_xlim(t0, t1)
         ax.set_title(f"Zoom on {t0:g}-{t1:g} s, {AXIS_NAMES[i]}")
         ax.legend(loc="upper right", ncols=3)
