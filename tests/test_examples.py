@@ -35,7 +35,7 @@ def test_the_studys_scripts_are_there():
 
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_example_script_runs(script, tmp_path):
-    proc = subprocess.run([sys.executable, str(EXAMPLES / script), str(tmp_path)], env=_env(), capture_output=True,
+    proc = subprocess.run([sys.executable, str(EXAMPLES / script), str(tmp_path)], env=_env(), capture_output=True, check=False,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     for name in OUTPUTS.get(script, []):  # scripts of other parts of the toolbox: it is enough that they run

@@ -36,7 +36,7 @@ def test_time_figures_are_labelled(run, fn):
 
 
 def test_funnel_is_drawn_at_its_bounds(run):
-    fig, axes = plotting.new_figure(1, 1)
+    _fig, axes = plotting.new_figure(1, 1)
     plotting.draw_funnel(axes[0, 0], run, 1)
     ys = [line.get_ydata() for line in axes[0, 0].get_lines()]
     lo, hi = run.eps_bounds

@@ -53,7 +53,7 @@ def report(quick_run):
 
 # ------------------------------------------------------------------------------- outputs
 def test_every_output_exists_and_is_not_empty(quick_run):
-    out, info, _ = quick_run
+    out, _info, _ = quick_run
     expected = {"report.md", "manifest.json"}
     expected |= {f"figures/{s}.{e}" for s in study.FIGURES for e in ("png", "svg")}
     expected |= {f"tables/{s}.{e}" for s in study.TABLES for e in ("csv", "md")}
