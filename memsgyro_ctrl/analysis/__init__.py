@@ -11,6 +11,7 @@
 - :mod:`.report`: all of it as figures and tables (``memsgyro analyze``).
 """
 
+from . import report
 from .describing import LogQuantizerNonlinearity, describing_function_numeric, sector
 from .floquet import (
     FloquetResult,
@@ -59,6 +60,7 @@ __all__ = [
     "plant_ss",
     "plant_tf",
     "qr_exponents",
+    "report",
     "resonances",
     "sector",
     "state_vector",

@@ -52,8 +52,8 @@ class LogQuantizerNonlinearity(ct.DescribingFunctionNonlinearity):
     --------
     >>> import memsgyro_ctrl as mg
     >>> F = mg.analysis.LogQuantizerNonlinearity(0.5, 0.9, None)
-    >>> F(1.0), round(F.describing_function(0.3), 12)
-    (1.0, 0.0)
+    >>> F(0.5), F(-0.5), F.describing_function(0.3)
+    (0.5, -0.5, 0.0)
     >>> lo, hi = F.sector
     >>> bool(lo <= F.describing_function(123.4) <= hi)
     True

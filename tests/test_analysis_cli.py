@@ -1,0 +1,38 @@
+"""``memsgyro analyze``: registered, writes its figures and tables, refuses to overwrite."""
+
+import csv
+import re
+
+import pytest
+
+from memsgyro_ctrl.analysis.report import FIGURES
+from memsgyro_ctrl.cli import build_parser, main
+
+
+def test_analyze_is_registered():
+    args = build_parser().parse_args(["analyze", "--out", "x"])
+    assert callable(args.func) and args.points == 24 and not args.quick
+
+
+@pytest.fixture(scope="module")
+def outdir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("analyze")
+    assert main(["analyze", "--out", str(out), "--points", "2", "--quick"]) == 0
+    return out
+
+
+def test_analyze_writes_figures_and_tables(outdir):
+    for name in FIGURES + ("analysis_summary.md", "resonances.csv", "frozen_margins.csv", "floquet.csv",
+                           "describing_function.csv"):
+        assert (outdir / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((outdir / "frozen_margins.csv").read_text().splitlines()))
+    assert len(rows) == 2 and {"t", "pm1_deg", "pm2_deg", "S_peak_db", "circle_margin"} <= set(rows[0])
+    fq = list(csv.DictReader((outdir / "floquet.csv").read_text().splitlines()))
+    assert float(fq[0]["abs"]) < 1.0  # the orbit is stable
+    md = (outdir / "analysis_summary.md").read_text()
+    assert "Floquet" in md and "sqrt eig K" in md and not re.search(r"\bnan\b", md.lower())
+
+
+def test_analyze_refuses_to_overwrite(outdir, capsys):
+    assert main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
+    assert "--force" in capsys.readouterr().err
