@@ -1,23 +1,36 @@
 """``memsgyro analyze``: registered, writes its figures and tables, refuses to overwrite."""
 
+import argparse
 import csv
 import re
 
 import pytest
 
+from memsgyro_ctrl import cli
+from memsgyro_ctrl.analysis.cli import add_parser
 from memsgyro_ctrl.analysis.report import FIGURES
-from memsgyro_ctrl.cli import build_parser, main
+
+
+def _main(argv):
+    # the analyze subcommand alone (the other subcommands are not under test here)
+    parser = argparse.ArgumentParser(prog="memsgyro")
+    add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(argv)
+    return args.func(args)
 
 
 def test_analyze_is_registered():
-    args = build_parser().parse_args(["analyze", "--out", "x"])
+    assert "memsgyro_ctrl.analysis.cli" in cli.SUBCOMMAND_MODULES
+    parser = argparse.ArgumentParser()
+    add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["analyze", "--out", "x"])
     assert callable(args.func) and args.points == 24 and not args.quick
 
 
 @pytest.fixture(scope="module")
 def outdir(tmp_path_factory):
     out = tmp_path_factory.mktemp("analyze")
-    assert main(["analyze", "--out", str(out), "--points", "2", "--quick"]) == 0
+    assert _main(["analyze", "--out", str(out), "--points", "2", "--quick"]) == 0
     return out
 
 
@@ -34,5 +47,5 @@ def test_analyze_writes_figures_and_tables(outdir):
 
 
 def test_analyze_refuses_to_overwrite(outdir, capsys):
-    assert main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
+    assert _main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
     assert "--force" in capsys.readouterr().err
