@@ -21,6 +21,7 @@ from .simulate import SimulationResult, simulate
 
 # --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
 from .batch import BatchResult, simulate_batch  # noqa: E402
+from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep  # noqa: E402
 from . import plotting, study  # noqa: E402
 from . import analysis  # noqa: E402
 

@@ -1,0 +1,512 @@
+"""Parameter sweeps: a grid over configuration names, written as it comes, resumable.
+
+Every point of the grid has a stable key (a hash of its values), and every finished point
+is one CSV row, appended and flushed to disk as soon as its chunk returns. An interrupted
+sweep is resumed by calling :func:`sweep` again with ``resume=True``: the keys already in
+the file are read back and only the missing points are run. Nothing in the file is
+rewritten; a partly written last line (a crash in the middle of a write) is cut off.
+
+With a ``dask.distributed`` ``Client`` the chunks are submitted to the cluster
+(``client.submit`` per chunk, with ``retries``) and the rows are written by the calling
+process only, each key once: a chunk that is run twice (its worker died after finishing
+part of the work, or a retry) cannot duplicate a row.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..batch import METRIC_COLUMNS, simulate_batch
+from ..errors import ValidationError
+from ..params import Config
+
+__all__ = ["RUN_SETTINGS", "SweepResult", "grid_points", "pareto_mask", "plot_pareto", "point_key", "sweep"]
+
+#: The settings that, with the base configuration and the grid names, define a sweep file.
+RUN_SETTINGS = ("T", "dt", "mode", "controller", "estimator", "quantizer", "t_from")
+
+META_FORMAT = "memsgyro_ctrl.sweep/1"
+
+
+# ----------------------------------------------------------------------------- points and keys
+def _plain(value):
+    """A JSON-ready copy of a parameter value (tuples and arrays as lists, numpy scalars as Python)."""
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValidationError("grid value", value, "a finite number")
+        return value
+    raise ValidationError("grid value", value, "a number, None, a string or a list of those")
+
+
+def point_key(point: dict) -> str:
+    """The stable key of a grid point: 16 hex digits of the SHA-1 of its canonical JSON.
+
+    The same values give the same key in every process and session (``(0.9, 0.9)`` and
+    ``[0.9, 0.9]`` are the same point).
+
+    Examples
+    --------
+    >>> point_key({"level_ratio": 0.9, "u_min": 0.5}) == point_key({"u_min": 0.5, "level_ratio": (0.9)})
+    True
+    """
+    text = json.dumps({k: _plain(v) for k, v in point.items()}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def grid_points(grid) -> list[dict]:
+    """The points of a grid: a dict ``name -> list of values`` (their cartesian product, in
+    the order given) or a list of dicts (the points themselves).
+
+    Names are checked against :meth:`Config.flat_names`.
+    """
+    names = set(Config.flat_names())
+    if isinstance(grid, dict):
+        if not grid:
+            raise ValidationError("grid", grid, "a non-empty dict name -> list of values")
+        axes = []
+        for name, values in grid.items():
+            if name not in names:
+                raise ValidationError("grid", name, f"a configuration name, one of {sorted(names)}")
+            if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+                raise ValidationError(f"grid[{name!r}]", values, "a list of values (e.g. [0.8, 0.9])")
+            vals = [_plain(v) for v in values]
+            if not vals:
+                raise ValidationError(f"grid[{name!r}]", values, "a non-empty list of values")
+            axes.append((name, vals))
+        points = [dict(zip([a[0] for a in axes], combo)) for combo in itertools.product(*[a[1] for a in axes])]
+    elif isinstance(grid, (list, tuple)):
+        if not grid:
+            raise ValidationError("grid", grid, "a non-empty list of points (dicts name -> value)")
+        points = []
+        for i, pt in enumerate(grid):
+            if not isinstance(pt, dict) or not pt:
+                raise ValidationError(f"grid[{i}]", pt, "a non-empty dict name -> value")
+            for name in pt:
+                if name not in names:
+                    raise ValidationError(f"grid[{i}]", name, f"a configuration name, one of {sorted(names)}")
+            points.append({k: _plain(v) for k, v in pt.items()})
+        if len({tuple(sorted(p)) for p in points}) != 1:
+            raise ValidationError("grid", "points with different names", "points that all set the same names")
+    else:
+        raise ValidationError("grid", type(grid).__name__, "a dict name -> list of values, or a list of dicts")
+    keys = [point_key(p) for p in points]
+    if len(set(keys)) != len(keys):
+        dup = next(p for p, k in zip(points, keys) if keys.count(k) > 1)
+        raise ValidationError("grid", dup, "points that are all different (this point appears twice)")
+    return points
+
+
+def _configs(cfg: Config, points: list[dict]) -> list[Config]:
+    out = []
+    for i, pt in enumerate(points):
+        try:
+            out.append(cfg.replace(**pt))
+        except ValidationError as exc:
+            raise ValidationError(f"grid point {i} {pt}: {exc.parameter}", exc.value, exc.allowed) from exc
+    return out
+
+
+# ----------------------------------------------------------------------------- the worker side
+def run_chunk(payload: dict) -> list[tuple[str, dict]]:
+    """Run one chunk of a sweep (in this process or on a worker): ``[(key, metrics row), ...]``.
+
+    ``payload`` holds plain data only: ``configs`` (``Config.to_dict()`` of each point),
+    ``keys`` and ``settings`` (``RUN_SETTINGS`` plus ``parallel``).
+    """
+    s = payload["settings"]
+    cfgs = [Config.from_dict(d) for d in payload["configs"]]
+    out = simulate_batch(cfgs, T=s["T"], dt=s["dt"], mode=s["mode"], controller=s["controller"],
+                         estimator=s["estimator"], quantizer=s["quantizer"], record="metrics", t_from=s["t_from"],
+                         parallel=s.get("parallel", True))
+    rows = out.metrics.to_dict(orient="records")
+    return list(zip(payload["keys"], rows))
+
+
+# ----------------------------------------------------------------------------- the file
+def _columns(names) -> list[str]:
+    return ["key", *names, *METRIC_COLUMNS]
+
+
+def _meta_path(path: str) -> str:
+    return path + ".meta.json"
+
+
+def _read_done(path: str, columns: list[str]) -> dict[str, dict]:
+    """Rows of an existing sweep file by key (complete rows only; a partial last line is cut off)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    if data and not data.endswith(b"\n"):
+        cut = data.rfind(b"\n") + 1
+        with open(path, "r+b") as f:
+            f.truncate(cut)
+        data = data[:cut]
+    reader = csv.reader(io.StringIO(data.decode()))
+    try:
+        header = next(reader)
+    except StopIteration:
+        return {}
+    if header != columns:
+        raise ValidationError("out", path, f"a sweep file with the columns {columns}",
+                              hint=f"Its header is {header}: it was written by a different sweep.")
+    done = {}
+    for row in reader:
+        if len(row) == len(columns) and row[0] not in done:
+            done[row[0]] = dict(zip(columns, row))
+    return done
+
+
+def _format(value) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _write_rows(f, writer, names, points_by_key, rows) -> int:
+    n = 0
+    for key, row in rows:
+        pt = points_by_key[key]
+        writer.writerow([key, *[json.dumps(pt[nm]) for nm in names], *[_format(row[c]) for c in METRIC_COLUMNS]])
+        n += 1
+    f.flush()
+    os.fsync(f.fileno())
+    return n
+
+
+def _load_table(path: str, names):
+    import pandas as pd
+
+    df = pd.read_csv(path, dtype={"key": str, "status": str, "violation_where": str}, keep_default_na=False,
+                     na_values={c: ["nan", "NaN"] for c in METRIC_COLUMNS if c not in ("status", "violation_where")})
+    for nm in names:
+        df[nm] = [json.loads(v) if isinstance(v, str) else v for v in df[nm]]
+    return df
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass
+class SweepResult:
+    """What :func:`sweep` returns.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per grid point, in grid order: ``key``, the grid names (their values), then
+        the metrics columns of :data:`memsgyro_ctrl.batch.METRIC_COLUMNS`.
+    path : str or None
+        The CSV file the rows were written to.
+    n_computed, n_resumed : int
+        Points run by this call, and points found already done in the file.
+    """
+
+    table: object
+    path: str | None
+    names: list
+    n_computed: int = 0
+    n_resumed: int = 0
+    info: dict = field(default_factory=dict)
+
+    def pareto(self, axis: int = 1, x: str = "transmissions", y: str = "steady_std"):
+        """The Pareto-optimal rows (fewest transmissions, smallest steady std) of one axis."""
+        return self.table[pareto_mask(self.table, f"{x}_{axis}", f"{y}_{axis}")]
+
+    def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std"):
+        """:func:`plot_pareto` of this sweep."""
+        return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names)
+
+
+def pareto_mask(table, x: str, y: str) -> np.ndarray:
+    """Rows of ``table`` that no other row beats on both ``x`` and ``y`` (both minimised).
+
+    Rows whose ``status`` is not ``"ok"`` (they left the funnel) or whose values are not
+    finite are never on the front.
+    """
+    xs = np.asarray(table[x], float)
+    ys = np.asarray(table[y], float)
+    ok = np.isfinite(xs) & np.isfinite(ys)
+    if "status" in table:
+        ok &= np.asarray(table["status"] == "ok")
+    mask = np.zeros(len(xs), bool)
+    for i in np.nonzero(ok)[0]:
+        dominated = ok & (xs <= xs[i]) & (ys <= ys[i]) & ((xs < xs[i]) | (ys < ys[i]))
+        mask[i] = not dominated.any()
+    return mask
+
+
+def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std", label_by=None):
+    """The trade-off of a sweep: ``x`` against ``y`` per axis, the Pareto front drawn.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A sweep table (``SweepResult.table``).
+    path : str, optional
+        Write the figure there (PNG); refuses nothing: the caller chooses the path.
+    x, y : str
+        Metric names without the axis suffix (``transmissions``, ``steady_std``, ``steady_max`` ...).
+    label_by : list of str, optional
+        Grid names used to label the front's points.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    ok = np.asarray(table["status"] == "ok")
+    for k, ax in enumerate(axes):
+        cx, cy = f"{x}_{k + 1}", f"{y}_{k + 1}"
+        xs, ys = np.asarray(table[cx], float), np.asarray(table[cy], float)
+        ax.scatter(xs[ok], ys[ok], s=18, color="0.6", label="inside the funnel")
+        if (~ok).any():
+            fin = ~ok & np.isfinite(xs) & np.isfinite(ys)
+            ax.scatter(xs[fin], ys[fin], s=24, marker="x", color="tab:red", label="left the funnel")
+        m = pareto_mask(table, cx, cy)
+        order = np.argsort(xs[m])
+        ax.plot(xs[m][order], ys[m][order], "o-", color="tab:blue", label="Pareto front")
+        if label_by:
+            for i in np.nonzero(m)[0]:
+                txt = ", ".join(f"{nm}={_short(table[nm].iloc[i])}" for nm in label_by)
+                ax.annotate(txt, (xs[i], ys[i]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        ax.set_xlabel(f"{x} (axis {k + 1}, {'drive' if k == 0 else 'sense'})")
+        ax.set_ylabel(f"{y} of e_p (axis {k + 1})")
+        ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(os.fspath(path), dpi=130)
+        plt.close(fig)
+    return fig
+
+
+def _short(v):
+    if isinstance(v, list) and len(v) == 2 and v[0] == v[1]:
+        v = v[0]
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+# ----------------------------------------------------------------------------- sweep
+def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled",
+          controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", t_from: float = 0.5,
+          chunk_size: int = 16, client=None, retries: int = 3, resume: bool = False, overwrite: bool = False,
+          progress: bool = True, callback=None) -> SweepResult:
+    """Run the closed loop over a grid of configurations and collect the figures of merit.
+
+    Parameters
+    ----------
+    cfg : Config
+        The base configuration; each point changes it with ``cfg.replace(**point)``.
+    grid : dict or list of dict
+        ``{"level_ratio": [0.8, 0.85, 0.9], "u_min": [0.1, 0.5]}`` (the cartesian product,
+        in this order) or an explicit list of points. Names: ``Config.flat_names()``;
+        per-axis values as pairs or a scalar for both axes.
+    out : str or path, optional
+        The CSV file to write the rows to as they come (a ``.meta.json`` file beside it
+        records the settings). ``None`` keeps the results in memory only.
+    T, dt, mode, controller, estimator, quantizer, t_from
+        The run of every point (see :func:`memsgyro_ctrl.simulate_batch`); the default mode
+        is ``"sampled"``, the digital controller whose transmissions the paper counts.
+    chunk_size : int
+        Points per compiled batch call (and per task on a cluster).
+    client : dask.distributed.Client, optional
+        Run the chunks on this cluster. Rows are written by this process, each key once.
+    retries : int
+        ``client.submit(..., retries=retries)``: how often a chunk that raised is run again.
+        (A chunk whose worker died is rescheduled by the scheduler itself.)
+    resume : bool
+        Continue the sweep in ``out``: the keys already there are not run again. The
+        settings must be those of the file (its ``.meta.json``).
+    overwrite : bool
+        Replace an existing ``out`` (without it, an existing file is refused).
+    progress : bool
+        Show a tqdm progress bar.
+    callback : callable, optional
+        ``callback(n_done, n_total)`` after each chunk is written.
+
+    Returns
+    -------
+    SweepResult
+        ``.table`` (pandas, one row per point in grid order), ``.n_computed``, ``.n_resumed``.
+
+    Raises
+    ------
+    ValidationError
+        Unknown names, invalid values (the point is named), or a file from a different sweep.
+    FileExistsError
+        ``out`` exists and neither ``resume`` nor ``overwrite`` was given.
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> res = mg.sweep(mg.presets.paper(), {"level_ratio": [0.8, 0.9]}, T=0.05, t_from=0.02, progress=False)
+    >>> list(res.table["status"])
+    ['ok', 'ok']
+    """
+    from tqdm.auto import tqdm
+
+    if not isinstance(cfg, Config):
+        raise ValidationError("cfg", type(cfg).__name__, "a memsgyro_ctrl.Config (e.g. mg.presets.paper())")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValidationError("chunk_size", chunk_size, "a whole number >= 1")
+    if isinstance(retries, bool) or not isinstance(retries, (int, np.integer)) or retries < 0:
+        raise ValidationError("retries", retries, "a whole number >= 0")
+    if resume and overwrite:
+        raise ValidationError("overwrite", overwrite, "False with resume=True (resume continues, overwrite replaces)")
+    if resume and out is None:
+        raise ValidationError("out", out, "the path of the sweep file to resume")
+    if quantizer == "none":
+        quantizer = None
+    points = grid_points(grid)
+    names = list(points[0])
+    cfgs = _configs(cfg, points)
+    settings = {"T": T, "dt": dt, "mode": mode, "controller": controller, "estimator": estimator,
+                "quantizer": quantizer, "t_from": t_from}
+    _check_settings(settings)  # before anything is written
+    keys = [point_key(p) for p in points]
+    by_key = dict(zip(keys, points))
+    cfg_by_key = dict(zip(keys, cfgs))
+    columns = _columns(names)
+    meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names, "settings": settings}
+
+    done: dict[str, dict] = {}
+    path = None
+    if out is not None:
+        path = os.fspath(out)
+        exists = os.path.exists(path)
+        if exists and not (resume or overwrite):
+            raise FileExistsError(f"{path} exists; pass resume=True to continue that sweep or overwrite=True to "
+                                  "replace it.")
+        if resume and exists:
+            _check_meta(path, meta)
+            done = _read_done(path, columns)
+            unknown = set(done) - set(keys)
+            if unknown:
+                raise ValidationError("grid", f"{len(unknown)} rows of {path} are not points of this grid",
+                                      "the grid of the sweep that wrote the file (or a superset of it)")
+        else:
+            d = os.path.dirname(os.path.abspath(path))
+            os.makedirs(d, exist_ok=True)
+            with open(path, "w", newline="") as f:
+                csv.writer(f).writerow(columns)
+            with open(_meta_path(path), "w") as f:
+                json.dump(meta, f, indent=1)
+    n_resumed = len(done)
+    pending = [k for k in keys if k not in done]
+    # chunks never mix n_nodes (a batch runs one structure)
+    pending.sort(key=lambda k: cfg_by_key[k].estimator.n_nodes)
+    chunks, cur = [], []
+    for k in pending:
+        if cur and (len(cur) == chunk_size or cfg_by_key[cur[0]].estimator.n_nodes != cfg_by_key[k].estimator.n_nodes):
+            chunks.append(cur)
+            cur = []
+        cur.append(k)
+    if cur:
+        chunks.append(cur)
+
+    def payload(chunk):
+        return {"keys": chunk, "configs": [cfg_by_key[k].to_dict() for k in chunk],
+                "settings": {**settings, "parallel": client is None}}
+
+    mem_rows: dict[str, dict] = {}
+    written: set[str] = set(done)
+    bar = tqdm(total=len(keys), initial=n_resumed, desc="sweep", unit="pt", disable=not progress)
+    with contextlib.ExitStack() as stack:
+        stack.callback(bar.close)
+        f = stack.enter_context(open(path, "a", newline="")) if path is not None else None
+        writer = csv.writer(f) if f is not None else None
+
+        def accept(rows):
+            fresh = [(k, r) for k, r in rows if k not in written]
+            for k, r in fresh:
+                written.add(k)
+                mem_rows[k] = r
+            if f is not None and fresh:
+                _write_rows(f, writer, names, by_key, fresh)
+            bar.update(len(fresh))
+            if callback is not None:
+                callback(len(written), len(keys))
+
+        if client is None:
+            for chunk in chunks:
+                accept(run_chunk(payload(chunk)))
+        else:
+            from distributed import as_completed
+
+            futures = [client.submit(run_chunk, payload(c), retries=int(retries), pure=False) for c in chunks]
+            for fut in as_completed(futures):
+                accept(fut.result())
+
+    missing = [k for k in keys if k not in written]
+    if missing:  # cannot happen unless a chunk returned fewer rows than points
+        raise RuntimeError(f"the sweep finished with {len(missing)} points without a result (first: {by_key[missing[0]]}).")
+    table = _assemble(path, names, keys, by_key, mem_rows)
+    return SweepResult(table=table, path=path, names=names, n_computed=len(mem_rows), n_resumed=n_resumed,
+                       info={"settings": settings, "chunks": len(chunks), "points": len(keys)})
+
+
+def _check_settings(s: dict) -> None:
+    """Validate the run settings (the checks simulate_batch makes), normalising ``s`` in place."""
+    from ..closed_loop import _check_structure
+    from ..simulate import _check_positive, _steps
+
+    if s["mode"] not in ("continuous", "sampled"):
+        raise ValidationError("mode", s["mode"], "one of ['continuous', 'sampled']")
+    _check_structure(s["controller"], s["estimator"], s["quantizer"])
+    T = s["T"] = _check_positive("T", s["T"])
+    dt = s["dt"] = _check_positive("dt", s["dt"])
+    _steps(T, dt)
+    try:
+        s["t_from"] = float(s["t_from"])
+    except (TypeError, ValueError):
+        raise ValidationError("t_from", s["t_from"], f"a number in [0, T = {T:g}]") from None
+    if not (0.0 <= s["t_from"] <= T):
+        raise ValidationError("t_from", s["t_from"], f"a number in [0, T = {T:g}]")
+
+
+def _check_meta(path: str, meta: dict) -> None:
+    mp = _meta_path(path)
+    if not os.path.exists(mp):
+        raise ValidationError("out", path, f"a sweep file with its settings beside it ({mp} is missing)")
+    with open(mp) as f:
+        old = json.load(f)
+    for k in ("format", "names", "settings", "base_config"):
+        if old.get(k) != json.loads(json.dumps(meta[k])):
+            raise ValidationError(
+                "resume", True, f"used with the same {k} as the sweep that wrote {path}",
+                hint=f"The file has {k} = {old.get(k)!r}; this call has {meta[k]!r}.",
+            )
+
+
+def _assemble(path, names, keys, by_key, mem_rows):
+    import pandas as pd
+
+    if path is not None:
+        df = _load_table(path, names)
+        df = df.drop_duplicates("key").set_index("key").loc[keys].reset_index()
+        return df
+    rows = [{"key": k, **by_key[k], **mem_rows[k]} for k in keys]
+    return pd.DataFrame(rows, columns=_columns(names))
