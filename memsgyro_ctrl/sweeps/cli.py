@@ -1,0 +1,260 @@
+"""``memsgyro sweep`` and ``memsgyro montecarlo``: the design space from the command line.
+
+Both write into ``--out DIR`` (new or empty; ``--force`` to write into a non-empty one) and
+print the paths they wrote. ``memsgyro sweep --resume --out DIR`` continues an interrupted
+sweep in DIR (the same grid and settings), running only the points that are not in
+``DIR/sweep.csv`` yet.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import numpy as np
+
+__all__ = ["DEFAULT_GRID", "DEFAULT_UNCERTAINTY", "add_parser", "parse_grid_arg"]
+
+#: The paper's trade-off, swept when no ``--grid`` is given.
+DEFAULT_GRID = {"level_ratio": [0.75, 0.8, 0.85, 0.9, 0.95], "u_min": [0.1, 0.25, 0.5, 1.0]}
+
+#: Relative uncertainty used when no ``--K/--D/--Omega-z/--disturbance`` is given.
+DEFAULT_UNCERTAINTY = {"K": 0.05, "D": 0.2, "Omega_z": 0.1, "disturbance": 0.2}
+
+SWEEP_FILES = ("sweep.csv", "sweep.csv.meta.json", "pareto.png", "pareto.md")
+MC_FILES = ("runs.csv", "summary.csv", "summary.md", "montecarlo.png", "montecarlo.json")
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_grid_arg(text: str) -> tuple[str, list]:
+    """``NAME=VALUES`` of ``--grid``: ``level_ratio=0.8,0.85,0.9``, ``u_min=0.1:1.0:4``
+    (``start:stop:count``, evenly spaced, both ends included), or a JSON list
+    ``tau=[[0.005,0.005],[0.01,0.01]]``. Single values are read as JSON (``null`` is None),
+    else as text (``gain_mode=sector,as_printed``)."""
+    from ..errors import ValidationError
+
+    if "=" not in text:
+        raise ValidationError("--grid", text, "NAME=VALUES, e.g. level_ratio=0.8,0.85,0.9")
+    name, vals = text.split("=", 1)
+    name, vals = name.strip(), vals.strip()
+    if vals.startswith("["):
+        parsed = _value(vals)
+        if not isinstance(parsed, list):
+            raise ValidationError(f"--grid {name}", vals, "a JSON list of values")
+        return name, parsed
+    parts = vals.split(":")
+    if len(parts) == 3 and all(p.strip() for p in parts):
+        try:
+            a, b, k = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise ValidationError(f"--grid {name}", vals, "START:STOP:COUNT with numbers") from None
+        if k < 1:
+            raise ValidationError(f"--grid {name}", vals, "START:STOP:COUNT with COUNT >= 1")
+        return name, [float(v) for v in np.linspace(a, b, k)]
+    out = [_value(v.strip()) for v in vals.split(",") if v.strip()]
+    if not out:
+        raise ValidationError(f"--grid {name}", vals, "at least one value")
+    return name, out
+
+
+def _common(p) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (new or empty unless --force)")
+    p.add_argument("--preset", default="paper", choices=["paper", "paper_as_printed"])
+    p.add_argument("--T", type=float, default=1.0, help="final time of each run in s (default 1)")
+    p.add_argument("--dt", type=float, default=1e-4, help="sample interval in s (default 1e-4)")
+    p.add_argument("--mode", default="sampled", choices=["continuous", "sampled"], help="default: sampled")
+    p.add_argument("--controller", default="ppc", choices=["ppc", "backstepping"])
+    p.add_argument("--estimator", default="mlp", choices=["mlp", "rbf"])
+    p.add_argument("--quantizer", default="log", choices=["log", "uniform", "none"])
+    p.add_argument("--t-from", type=float, default=None, help="start of the steady-state window (default min(0.5, T/2))")
+    p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
+
+
+def add_parser(subparsers) -> None:
+    """Register ``sweep`` and ``montecarlo`` on ``subparsers`` (an argparse subparsers action)."""
+    p = subparsers.add_parser(
+        "sweep", help="run a grid of configurations and write their metrics and the Pareto front",
+        description="Run the closed loop over a grid of configuration names (the cartesian product of the "
+                    "--grid options; default: level_ratio x u_min, the paper's trade-off) and write "
+                    "DIR/sweep.csv row by row as results come, the Pareto front of transmissions against steady "
+                    "accuracy (pareto.png, pareto.md). --resume continues an interrupted sweep in DIR.")
+    _common(p)
+    p.add_argument("--grid", action="append", default=None, metavar="NAME=VALUES", type=str,
+                   help="a swept name and its values: level_ratio=0.8,0.9 | u_min=0.1:1:4 | tau=[[0.005,0.005]]")
+    p.add_argument("--chunk-size", type=int, default=16, help="points per compiled batch call (default 16)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on the dask.distributed scheduler at ADDRESS (e.g. tcp://host:8786)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="continue the sweep in DIR (same grid and settings)")
+    g.add_argument("--force", action="store_true", help="write into a non-empty DIR, replacing the sweep's files")
+    p.set_defaults(func=_run_sweep)
+
+    m = subparsers.add_parser(
+        "montecarlo", help="run the loop under parameter uncertainty and write per-run metrics and a summary",
+        description="Run the loop N times with relative uncertainty on K, D, Omega_z and the disturbance "
+                    "amplitudes (reproducible from --seed) and write runs.csv, summary.csv/.md and a figure. "
+                    f"Without any uncertainty option: {DEFAULT_UNCERTAINTY}.")
+    _common(m)
+    m.add_argument("--n", type=int, default=200, help="number of runs (default 200)")
+    m.add_argument("--seed", type=int, default=0, help="seed of numpy.random.default_rng (default 0)")
+    m.add_argument("--K", type=float, default=None, help="relative uncertainty of K (0.05 = 5 %%)")
+    m.add_argument("--D", type=float, default=None, help="relative uncertainty of D")
+    m.add_argument("--Omega-z", type=float, default=None, dest="Omega_z", help="relative uncertainty of Omega_z")
+    m.add_argument("--disturbance", type=float, default=None, help="relative uncertainty of the amplitudes of (60)")
+    m.add_argument("--distribution", default="uniform", choices=["uniform", "normal"])
+    m.add_argument("--force", action="store_true", help="write into a non-empty DIR, replacing the study's files")
+    m.set_defaults(func=_run_montecarlo)
+
+
+def _prepare_out(out: str, force: bool, resume: bool, prog: str) -> str | None:
+    """The directory, made if needed; an error message if it may not be written."""
+    if os.path.exists(out) and not os.path.isdir(out):
+        return f"{prog}: error: --out {out} is a file, not a directory."
+    if os.path.isdir(out) and os.listdir(out) and not (force or resume):
+        return (f"{prog}: error: --out {out} is not empty; pass --force to write into it"
+                + (" or --resume to continue the sweep in it." if prog.endswith("sweep") else "."))
+    os.makedirs(out, exist_ok=True)
+    return None
+
+
+def _t_from(args) -> float:
+    return min(0.5, args.T / 2) if args.t_from is None else args.t_from
+
+
+def _markdown(df, floatfmt="{:.4g}") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(str(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    for _, row in df.iterrows():
+        cells = [floatfmt.format(v) if isinstance(v, float) else str(v) for v in row.tolist()]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _run_sweep(args) -> int:
+    import memsgyro_ctrl as mg
+
+    prog = "memsgyro sweep"
+    try:
+        grid = dict(parse_grid_arg(g) for g in args.grid) if args.grid else dict(DEFAULT_GRID)
+    except mg.ValidationError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    msg = _prepare_out(args.out, args.force, args.resume, prog)
+    if msg:
+        print(msg, file=sys.stderr)
+        return 2
+    path = os.path.join(args.out, "sweep.csv")
+    if args.resume and not os.path.exists(path):
+        print(f"{prog}: error: --resume: {path} does not exist (nothing to resume).", file=sys.stderr)
+        return 2
+    client = None
+    try:
+        if args.scheduler:
+            from distributed import Client
+
+            client = Client(args.scheduler)
+        cfg = getattr(mg.presets, args.preset)()
+        q = None if args.quantizer == "none" else args.quantizer
+        res = mg.sweep(cfg, grid, path, T=args.T, dt=args.dt, mode=args.mode, controller=args.controller,
+                       estimator=args.estimator, quantizer=q, t_from=_t_from(args), chunk_size=args.chunk_size,
+                       client=client, resume=args.resume, overwrite=args.force, progress=not args.no_progress)
+    except (mg.ValidationError, FileExistsError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if client is not None:
+            client.close()
+    names = res.names
+    png = os.path.join(args.out, "pareto.png")
+    res.plot_pareto(png)
+    md = os.path.join(args.out, "pareto.md")
+    with open(md, "w") as f:
+        f.write(f"# Sweep over {', '.join(names)}\n\n{len(res.table)} points, {args.T:g} s at dt = {args.dt:g} "
+                f"({args.mode} mode), preset '{args.preset}'. "
+                f"{int((res.table['status'] == 'ok').sum())} stayed inside the funnel.\n\n")
+        for axis in (1, 2):
+            front = res.pareto(axis)
+            f.write(f"## Pareto front, axis {axis} ({'drive' if axis == 1 else 'sense'}): fewest transmissions "
+                    "against smallest steady std of e_p\n\n")
+            f.write(_markdown(front[[*names, f"transmissions_{axis}", f"steady_std_{axis}", f"steady_max_{axis}"]]))
+            f.write("\n")
+    print(f"{prog}: {res.n_computed} points run, {res.n_resumed} found done")
+    for p in (path, path + ".meta.json", png, md):
+        print("wrote", p)
+    return 0
+
+
+def _run_montecarlo(args) -> int:
+    import memsgyro_ctrl as mg
+
+    prog = "memsgyro montecarlo"
+    unc = {k: getattr(args, k) for k in ("K", "D", "Omega_z", "disturbance") if getattr(args, k) is not None}
+    unc = unc or dict(DEFAULT_UNCERTAINTY)
+    msg = _prepare_out(args.out, args.force, False, prog)
+    if msg:
+        print(msg, file=sys.stderr)
+        return 2
+    try:
+        cfg = getattr(mg.presets, args.preset)()
+        q = None if args.quantizer == "none" else args.quantizer
+        mc = mg.monte_carlo(cfg, unc, n=args.n, seed=args.seed, T=args.T, dt=args.dt, mode=args.mode,
+                            controller=args.controller, estimator=args.estimator, quantizer=q,
+                            t_from=_t_from(args), distribution=args.distribution, progress=not args.no_progress)
+    except mg.ValidationError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    out = args.out
+    paths = [os.path.join(out, f) for f in MC_FILES]
+    mc.runs.to_csv(paths[0])
+    summary = mc.summary
+    summary.to_csv(paths[1])
+    with open(paths[2], "w") as f:
+        f.write(f"# Monte Carlo: {mc.n} runs, seed {mc.seed}, {mc.distribution} relative uncertainty {mc.uncertainty}\n\n"
+                f"{args.T:g} s at dt = {args.dt:g} ({args.mode} mode), preset '{args.preset}'.\n\n"
+                f"**Share of runs inside the funnel up to T: {mc.in_funnel_share:.1%}** "
+                f"({int((mc.runs['status'] == 'ok').sum())} of {mc.n}).\n\n")
+        f.write(_markdown(summary.T.reset_index().rename(columns={"index": "metric"})))
+        f.write("\nNominal configuration: " + ", ".join(
+            f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in mc.nominal.items()
+            if k.startswith(("transmissions", "steady_std", "status"))) + "\n")
+    _mc_figure(mc, paths[3])
+    with open(paths[4], "w") as f:
+        json.dump({"n": mc.n, "seed": mc.seed, "uncertainty": mc.uncertainty, "distribution": mc.distribution,
+                   "settings": mc.settings, "preset": args.preset, "in_funnel_share": mc.in_funnel_share,
+                   "wall_time_s": mc.info["wall_time_s"]}, f, indent=1)
+    print(f"{prog}: {mc.n} runs, {mc.in_funnel_share:.1%} inside the funnel")
+    for p in paths:
+        print("wrote", p)
+    return 0
+
+
+def _mc_figure(mc, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6))
+    runs = mc.runs
+    for i in range(2):
+        for j, (col, label) in enumerate((("transmissions", "transmissions"), ("steady_std", "steady std of e_p"))):
+            ax = axes[j, i]
+            v = runs[f"{col}_{i + 1}"].to_numpy(float)
+            v = v[np.isfinite(v)]
+            ax.hist(v, bins=min(30, max(5, len(v) // 5)), color="tab:blue", alpha=0.8)
+            nom = mc.nominal[f"{col}_{i + 1}"]
+            ax.axvline(nom, color="k", ls="--", label="nominal")
+            ax.set_xlabel(f"{label}, axis {i + 1}")
+            ax.set_ylabel("runs")
+            ax.legend(fontsize=7)
+    fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
