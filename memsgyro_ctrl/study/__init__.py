@@ -149,13 +149,17 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
             with open(os.path.join(stage, "tables", f"{stem}.md"), "w", encoding="utf-8") as fh:
                 fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
         tick("tables")
+        t0 = time.perf_counter()
         make_figures(study, os.path.join(stage, "figures"))
+        t_fig = time.perf_counter() - t0
         tick("figures")
+        t0 = time.perf_counter()
         for name, res in study.runs.items():
             res.save(os.path.join(stage, "runs", f"{name}.npz"))
+        t_runs = time.perf_counter() - t0
         tick("raw runs")
         claim_list = claims(study, tabs)
-        elapsed = dict(study.wall_times, total_s=time.perf_counter() - t_start)
+        elapsed = dict(study.wall_times, figures_s=t_fig, runs_files_s=t_runs, total_s=time.perf_counter() - t_start)
         with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
             fh.write(render_report(study, tabs, claim_list, command, elapsed))
         files = {f: os.path.getsize(os.path.join(stage, f)) for f in _existing_files(stage)}

@@ -239,8 +239,9 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
              + " (erratum E5; the audit below shows why). Figs 3-7, Table 3 and the audit use the fast engine's "
              f"`{mm}` mode (a {1 / s.dt:g} Hz digital controller holding Q(u); RK4 within each sample); Table 2 "
              "reports both modes. Time is the paper's nondimensional time, labelled in seconds as in its figures. "
-             f"Simulations took {elapsed['simulations_s']:.2f} s, the timing of Table 3 {elapsed['timing_s']:.2f} s, "
-             f"the whole study {elapsed['total_s']:.1f} s.\n")
+             f"Wall time: {len(study.runs)} simulations {elapsed['simulations_s']:.2f} s, the timing of Table 3 "
+             f"{elapsed['timing_s']:.2f} s, the figures {elapsed.get('figures_s', math.nan):.1f} s, writing the runs "
+             f"{elapsed.get('runs_files_s', math.nan):.1f} s; the whole study {elapsed['total_s']:.1f} s.\n")
     L.append("## The paper's claims\n")
     L.append("| claim | our run | numbers |\n| --- | --- | --- |")
     for c in claim_list:
@@ -259,8 +260,12 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
     L.append(f"\nFig. 5: the MLP estimate follows F on the sense axis only roughly and hardly at all on the drive "
              f"axis (relative RMS error {fe[0]:.2f} / {fe[1]:.2f}; see claim 5).\n")
     L.append(_img("fig6_quantized_input", FIGURES["fig6_quantized_input"]))
+    zm = main.window(s.t_steady, s.t_steady + 0.005)
+    zc = (np.diff(main.u_q[zm], axis=0) != 0).sum(axis=0)
     L.append(f"\nFig. 6: Q(u) takes values on the logarithmic levels (dotted, ratio {cfg.quantizer.level_ratio[0]:g}); "
-             f"it changes at {tq[0]} / {tq[1]} of {s.n_samples} samples.\n")
+             f"it changes at {tq[0]} / {tq[1]} of {s.n_samples} samples. In the zoom u lies between two levels and the "
+             f"sampled loop makes Q(u) switch between them ({zc[0]} / {zc[1]} changes in {int(zm.sum()) - 1} samples): "
+             "the LQ keeps the word length small, but it does not make the channel quiet.\n")
     L.append("## Fig. 7: against backstepping with the same gains\n")
     L.append(_img("fig7_backstepping", FIGURES["fig7_backstepping"]))
     L.append(f"\nFig. 7 and its table (same k1, k2; backstepping without funnel, filter or quantizer): {claim_list[2]['evidence']} "
@@ -281,7 +286,15 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
                                 "paper_std_with_lq": "paper: std with"}))
     L.append("\n## Table 3: MLP against RBFNN\n")
     L.append(_img("table3_estimators", FIGURES["table3_estimators"]))
-    L.append(f"\nTiming method: {s.timing_method} Machine: {platform.processor() or platform.machine()}, "
+    mlp = t3[t3["estimator"] == "MLP"]
+    worst = mlp.loc[mlp["rel_rms_F_error_2"].idxmax()]
+    L.append(f"\nOn the drive axis the steady std of e_p hardly depends on the estimator or on n "
+             f"({t3['steady_std_e_p1'].min():.3g} to {t3['steady_std_e_p1'].max():.3g}); on the sense axis it ranges "
+             f"from {t3['steady_std_e_p2'].min():.3g} to {t3['steady_std_e_p2'].max():.3g}, with no consistent order "
+             f"between the two estimators. With many nodes the MLP's ||h||^2 grows (the Gaussians overlap), so its effective adaptation "
+             f"gain Gamma ||h||^4 grows with n and its estimate of F2 overshoots (relative RMS error "
+             f"{worst['rel_rms_F_error_2']:.3g} at n = {int(worst['nodes'])}) while e_p stays accurate.\n")
+    L.append(f"Timing method: {s.timing_method} Machine: {platform.processor() or platform.machine()}, "
              f"Python {platform.python_version()}. Accuracy: closed-loop runs with n nodes (default centres, E4).\n")
     L.append(T.to_markdown(t3, {"estimator": "estimator", "nodes": "n", "adapted_parameters": "adapted parameters",
                                 "steady_std_e_p1": "std e_p1", "steady_std_e_p2": "std e_p2",

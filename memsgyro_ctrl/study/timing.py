@@ -29,11 +29,12 @@ from ..params import default_centers
 __all__ = ["TIMING_METHOD", "update_time"]
 
 TIMING_METHOD = (
-    "time of one estimator update on one axis (basis (11) plus one explicit step of the weight law; "
-    "and the weight step alone, basis values precomputed) measured with time.perf_counter around a numba-compiled loop of {n_iter} updates that calls the "
-    "project's compiled kernels (MLP: basis_sq_norm + mlp_rate; RBFNN: basis + rbf_rate), inputs "
-    "cycled from a table of 256 states; the cost of an empty loop over the same inputs is subtracted; "
-    "smallest of {repeats} repeats; one CPU thread."
+    "average time of one estimator update on one axis (the basis (11) plus one explicit step of the "
+    "weight law; and the weight step alone, with the basis values precomputed), measured with "
+    "time.perf_counter around a numba-compiled loop of max(2000, {n_iter}/n) updates that calls the "
+    "project's compiled kernels (MLP: basis_sq_norm + mlp_rate; RBFNN: basis + rbf_rate) on inputs cycled "
+    "from a table of 256 states; the time of an empty loop over the same inputs is subtracted; the "
+    "smallest of {repeats} repeats is kept; one CPU thread."
 )
 
 
