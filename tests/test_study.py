@@ -252,3 +252,17 @@ def test_update_time_is_measured_and_validated():
         update_time("mlp", 0)
     with pytest.raises(mg.ValidationError, match="part"):
         update_time("mlp", 5, part="all")
+
+
+def test_docs_study_page_shows_committed_figures():
+    """docs/study.md is a full run's report: every figure it shows is committed under docs/figures/."""
+    import re
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    text = (docs / "study.md").read_text(encoding="utf-8")
+    refs = re.findall(r"\]\((figures/[^)]+\.png)\)", text)
+    assert {f"figures/{s}.png" for s in study.FIGURES} == set(refs)
+    for ref in refs:
+        assert (docs / ref).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", ref
+    assert "full study: T = 1 s" in text

@@ -127,7 +127,7 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
     out, existing = _check_out(out, force)
     command = command or f"memsgyro reproduce --out {out}{' --quick' if settings is QUICK else ''}"
     t_start = time.perf_counter()
-    n_steps = len(study_steps(settings)) + len(settings.node_counts) + 3
+    n_steps = len(study_steps(settings)) + len(settings.node_counts) + len(FIGURES) + 2
     bar = tqdm(total=n_steps, desc="memsgyro reproduce", unit="step", file=sys.stderr, disable=not progress,
                leave=True, dynamic_ncols=True)
 
@@ -150,9 +150,8 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
                 fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
         tick("tables")
         t0 = time.perf_counter()
-        make_figures(study, os.path.join(stage, "figures"))
+        make_figures(study, os.path.join(stage, "figures"), progress=tick)
         t_fig = time.perf_counter() - t0
-        tick("figures")
         t0 = time.perf_counter()
         for name, res in study.runs.items():
             res.save(os.path.join(stage, "runs", f"{name}.npz"))

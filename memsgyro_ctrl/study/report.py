@@ -35,8 +35,11 @@ TABLES = {
 }
 
 
-def make_figures(study: Study, fig_dir: str) -> dict:
-    """Draw every figure of the study into ``fig_dir`` (PNG and SVG); return stem -> list of paths."""
+def make_figures(study: Study, fig_dir: str, progress=None) -> dict:
+    """Draw every figure of the study into ``fig_dir`` (PNG and SVG); return stem -> list of paths.
+
+    ``progress``, if given, is called with the stem of each figure once it is written.
+    """
     s = study.settings
     mm = s.main_mode
     main = study.run(f"proposed_{mm}")
@@ -60,6 +63,8 @@ def make_figures(study: Study, fig_dir: str) -> dict:
     out = {}
     for stem, fig in figs.items():
         out[stem] = plotting.save_figure(fig, os.path.join(fig_dir, stem))
+        if progress:
+            progress(f"figure {stem}")
     return out
 
 
