@@ -192,7 +192,7 @@ def _row_from_result(res, t_from: float) -> dict:
 
 def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuous", controller: str = "ppc",
                    estimator: str = "mlp", quantizer: str | None = "log", *, record: str = "full",
-                   t_from: float = 0.5, stride: int = 1, divergence_bound: float = 1e9,
+                   t_from: float | None = None, stride: int = 1, divergence_bound: float = 1e9,
                    parallel: bool = True) -> BatchResult:
     """Run B scenarios of one structure in one compiled call of the fast engine.
 
@@ -206,8 +206,9 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     record : {"full", "metrics"}
         ``"full"``: every signal of every scenario (``BatchResult.results``);
         ``"metrics"``: only the figures of merit, computed inside the compiled loop.
-    t_from : float
-        Start of the steady-state window of ``steady_std``/``steady_max`` (s, ``0 <= t_from <= T``).
+    t_from : float, optional
+        Start of the steady-state window of ``steady_std``/``steady_max`` (s, ``0 <= t_from <= T``);
+        default ``min(0.5, T/2)``.
     stride : int
         ``record="full"``: keep every ``stride``-th sample (the metrics of the table then
         use those samples, as :mod:`memsgyro_ctrl.metrics` would). Must be 1 with ``"metrics"``.
@@ -251,6 +252,8 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     dt = _check_positive("dt", dt)
     n_steps = _steps(T, dt)
     divergence_bound = _check_positive("divergence_bound", divergence_bound)
+    if t_from is None:
+        t_from = min(0.5, T / 2)
     try:
         t_from = float(t_from)
     except (TypeError, ValueError):

@@ -147,7 +147,7 @@ def sample_configs(cfg: Config, uncertainty: dict, n: int, seed, distribution: s
 
 def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0, dt: float = 1e-4,
                 mode: str = "sampled", controller: str = "ppc", estimator: str = "mlp",
-                quantizer: str | None = "log", t_from: float = 0.5, distribution: str = "uniform",
+                quantizer: str | None = "log", t_from: float | None = None, distribution: str = "uniform",
                 chunk_size: int = 250, progress: bool = False) -> MonteCarloResult:
     """Run the loop ``n`` times under relative uncertainty of the plant and the disturbance.
 
@@ -165,7 +165,8 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     seed : int
         Seed of ``numpy.random.default_rng``: the same seed gives the same runs.
     T, dt, mode, controller, estimator, quantizer, t_from
-        The run (see :func:`memsgyro_ctrl.simulate_batch`); the default mode is ``"sampled"``.
+        The run (see :func:`memsgyro_ctrl.simulate_batch`; ``t_from`` defaults to
+        ``min(0.5, T/2)``); the default mode is ``"sampled"``.
     distribution : {"uniform", "normal"}
     chunk_size : int
         Runs per compiled batch call (memory stays a few numbers a run whatever ``n``).
@@ -199,6 +200,8 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ValidationError("chunk_size", chunk_size, "a whole number >= 1")
     n, seed = int(n), int(seed)
+    if t_from is None and isinstance(T, (int, float)) and not isinstance(T, bool):
+        t_from = min(0.5, T / 2)
     cfgs, values = sample_configs(cfg, uncertainty, n, seed, distribution)
     kw = {"T": T, "dt": dt, "mode": mode, "controller": controller, "estimator": estimator, "quantizer": quantizer,
           "t_from": t_from}

@@ -311,7 +311,7 @@ def _short(v):
 
 # ----------------------------------------------------------------------------- sweep
 def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled",
-          controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", t_from: float = 0.5,
+          controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", t_from: float | None = None,
           chunk_size: int = 16, client=None, retries: int = 3, resume: bool = False, overwrite: bool = False,
           progress: bool = True, callback=None) -> SweepResult:
     """Run the closed loop over a grid of configurations and collect the figures of merit.
@@ -328,8 +328,9 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
         The CSV file to write the rows to as they come (a ``.meta.json`` file beside it
         records the settings). ``None`` keeps the results in memory only.
     T, dt, mode, controller, estimator, quantizer, t_from
-        The run of every point (see :func:`memsgyro_ctrl.simulate_batch`); the default mode
-        is ``"sampled"``, the digital controller whose transmissions the paper counts.
+        The run of every point (see :func:`memsgyro_ctrl.simulate_batch`; ``t_from`` defaults
+        to ``min(0.5, T/2)``); the default mode is ``"sampled"``, the digital controller whose
+        transmissions the paper counts.
     chunk_size : int
         Points per compiled batch call (and per task on a cluster).
     client : dask.distributed.Client, optional
@@ -479,6 +480,8 @@ def _check_settings(s: dict) -> None:
     T = s["T"] = _check_positive("T", s["T"])
     dt = s["dt"] = _check_positive("dt", s["dt"])
     _steps(T, dt)
+    if s["t_from"] is None:
+        s["t_from"] = min(0.5, T / 2)
     try:
         s["t_from"] = float(s["t_from"])
     except (TypeError, ValueError):
