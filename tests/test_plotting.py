@@ -98,3 +98,12 @@ def test_bad_arguments_are_refused(run):
         plotting.comparison({})
     with pytest.raises(mg.ValidationError, match="runs"):
         plotting.funnel_audit({})
+
+
+@pytest.mark.parametrize("name", ["memsgyro_ctrl.plotting", "memsgyro_ctrl.study"])
+def test_docstring_examples(name):
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.failed == 0 and res.attempted > 0
