@@ -122,15 +122,22 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     runnable = [study.run(f"proposed_{m}") for m in ("sampled", "continuous")]
     runnable += [study.run(f"{e}_n{n}") for n in s.node_counts for e in ("mlp", "rbf")]
     ok = all(r.completed for r in runnable)
-    margin = min(float(metrics.funnel_margin(r).min()) for r in runnable if r.completed)
+    margins = [float(metrics.funnel_margin(r).min()) for r in runnable if r.completed]
+    margin = min(margins) if margins else math.nan
+    failed = [f"{r.controller}/{r.estimator}/n={r.config.estimator.n_nodes}/{r.mode} leaves at t = "
+              f"{r.violation['t']:.4g} s on axis {r.violation['axis']}" for r in runnable if not r.completed]
     aud = tabs["audit"]
     printed = aud[aud["configuration"].str.startswith("Table 1 as printed")]
     leave = "; ".join(f"{row.mode}: leaves at t = {row.leaves_at_t_s:.4g} s on axis {row.axis} "
                       f"(zeta = {row.zeta:.4f})" for row in printed.itertuples() if not row.stays_in_funnel)
-    ev = (f"with the runnable preset every proposed-scheme run ({len(runnable)} runs: both modes, both estimators, "
-          f"n = {', '.join(str(n) for n in s.node_counts)}) {'stays' if ok else 'does NOT stay'} inside the funnel; "
-          f"the smallest normalised margin min(eps_up - zeta, zeta + eps_lo) is {margin:.3f}. "
-          f"With Table 1 as printed it does not: {leave or 'it stays inside'}")
+    which = (f"{len(runnable)} runs: both modes, both estimators, n = {', '.join(str(n) for n in s.node_counts)}")
+    if ok:
+        ev = (f"with the runnable preset every proposed-scheme run ({which}) stays inside the funnel; the smallest "
+              f"normalised margin min(eps_up - zeta, zeta + eps_lo) is {margin:.3f}. ")
+    else:
+        ev = (f"with the runnable preset {len(failed)} of the proposed-scheme runs ({which}) leave the funnel: "
+              f"{'; '.join(failed)}. ")
+    ev += f"With Table 1 as printed it does not: {leave}" if leave else "Table 1 as printed stays inside too"
     verdict = "supported" if ok else "not supported"
     if ok and leave:
         verdict = "supported with the runnable preset only"
