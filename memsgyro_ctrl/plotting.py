@@ -252,7 +252,7 @@ def disturbance_estimate(res, title: str | None = None) -> Figure:
         ax.plot(res.t, res.F_hat[:, i], color=C_MAIN, lw=1.1, label=rf"$\hat F_{i + 1}$, {est}")
         ax.set_ylabel(f"$F_{i + 1}$, $\\hat F_{i + 1}$")
         ax.set_title(f"Lumped disturbance and its estimate, {AXIS_NAMES[i]}")
-        ax.legend(loc="upper right", ncols=2)
+        ax.legend(loc="best", ncols=2)
     axes[1, 0].set_xlabel(TIME_LABEL)
     return _finish(fig, title)
 
