@@ -227,6 +227,14 @@ def claims(study: Study, tabs: dict) -> list[dict]:
 
 
 # ------------------------------------------------------------------------------------ report
+def _table2_sentence(t2) -> str:
+    g = t2[t2["mode"] == "sampled"]
+    ratio = (g["paper_std_with_lq"] / g["std_e_p_with_lq"]).to_numpy()
+    return (f"Our steady std of e_p is {ratio[0]:.3g} / {ratio[1]:.3g} times smaller than the paper's (drive / "
+            "sense, sampled mode); both are far inside rho_inf, and the comparison that matters is the one with and "
+            "without the LQ in the same run.")
+
+
 def _img(stem, caption):
     return f"![{caption}](figures/{stem}.png)"
 
@@ -288,7 +296,8 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
                                 "funnel_margin": "funnel margin"}))
     L.append("\n## Table 2: the logarithmic quantizer\n")
     L.append("Transmissions: a sample is sent when Q(u) differs from the previous sample (the first always). "
-             "The paper's figures are beside ours; its setup is not fully given, so its digits are not expected.\n")
+             "The paper's figures are beside ours; its setup is not fully given, so its digits are not expected. "
+             + _table2_sentence(t2) + "\n")
     L.append(T.to_markdown(t2, {"mode": "mode", "input": "input", "transmissions_without_lq": "without LQ",
                                 "transmissions_with_lq": "with LQ", "variation_percent": "variation %",
                                 "paper_transmissions_with_lq": "paper: with LQ",
