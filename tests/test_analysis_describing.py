@@ -85,3 +85,38 @@ def test_sector_and_validation():
             LogQuantizerNonlinearity(**kw)
     with pytest.raises(mg.ValidationError, match="A"):
         LogQuantizerNonlinearity().describing_function(float("nan"))
+
+
+@pytest.mark.parametrize("A,B", [(1.0, 0.0), (5.0, 3.0), (10.0, 324.0), (40.0, 324.0), (0.3, 0.4), (2.0, -7.0)])
+def test_biased_df_against_fourier_coefficient(lq, A, B):
+    n = 400_000
+    th = (np.arange(n) + 0.5) * 2 * np.pi / n
+    y = lq(B + A * np.sin(th))
+    b1 = np.sum(y * np.sin(th)) * (2 * np.pi / n) / np.pi
+    a1 = np.sum(y * np.cos(th)) * (2 * np.pi / n) / np.pi
+    assert abs(a1) < 1e-3 * A  # still real with a bias
+    assert lq.describing_function(A, bias=B) == pytest.approx(b1 / A, abs=1e-4)
+    if B == 0.0:
+        assert lq.describing_function(A, bias=B) == lq.describing_function(A)
+
+
+def test_limit_cycles_match_control_describing_function_response(paper):
+    from memsgyro_ctrl.analysis import frozen_linearization, limit_cycles, loop_at_a_time
+
+    fl = frozen_linearization(paper, times=[0.5], dt=1e-4)
+    rows = limit_cycles(fl, paper)
+    assert rows, "the sense loop is conditionally stable: harmonic balance finds an intersection"
+    r = next(r for r in rows if r["loop"] == 2)
+    F = LogQuantizerNonlinearity.from_config(paper, 1)
+    assert F.describing_function(r["A"]) == pytest.approx(r["N"], rel=1e-9)
+    L = loop_at_a_time(fl.G[0], 1)
+    assert complex(L(1j * r["omega"])) * r["N"] == pytest.approx(-1.0, abs=1e-8)  # L = -1/N
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        resp = ct.describing_function_response(L, F, np.geomspace(0.476, 5.0, 60), omega=np.logspace(2, 3, 2000))
+    assert resp.intersections
+    a_ct, w_ct = resp.intersections[0]
+    assert w_ct == pytest.approx(r["omega"], rel=1e-3)
+    assert a_ct == pytest.approx(r["A"], rel=1e-2)

@@ -12,7 +12,7 @@
 """
 
 from . import report
-from .describing import LogQuantizerNonlinearity, describing_function_numeric, sector
+from .describing import LogQuantizerNonlinearity, describing_function_numeric, limit_cycles, sector
 from .floquet import (
     FloquetResult,
     OrbitFloquet,
@@ -50,6 +50,7 @@ __all__ = [
     "describing_function_numeric",
     "floquet",
     "frozen_linearization",
+    "limit_cycles",
     "loop_at_a_time",
     "loop_margins",
     "monodromy",

@@ -24,7 +24,7 @@ from ..errors import ValidationError
 from ..kernels.quantizers import log_cell_lower, log_level_index, log_quantize, sector_bound
 from ..params import Config
 
-__all__ = ["LogQuantizerNonlinearity", "describing_function_numeric", "sector"]
+__all__ = ["LogQuantizerNonlinearity", "describing_function_numeric", "limit_cycles", "sector"]
 
 
 def sector(level_ratio: float) -> tuple[float, float]:
@@ -119,13 +119,18 @@ class LogQuantizerNonlinearity(ct.DescribingFunctionNonlinearity):
         jumps = np.diff(np.concatenate([[0.0], lev]))
         return edges, jumps
 
-    def describing_function(self, A):
+    def describing_function(self, A, bias: float = 0.0):
         """Exact describing function ``N(A)`` (real: Q is static and odd).
 
         Parameters
         ----------
         A : float
-            Amplitude (> 0; ``A = 0`` gives 0, the limit).
+            Amplitude (>= 0; ``A = 0`` gives 0, the limit: Q is flat almost everywhere).
+        bias : float
+            A constant ``B`` under the sinusoid, input ``B + A sin th`` (the operating point of
+            a loop whose ``u`` is not zero-mean). The gain of the fundamental is then
+            ``(2/(pi A)) sum_r J_r [sqrt(1 - ((e_r - B)/A)^2) + sqrt(1 - ((e_r + B)/A)^2)]``,
+            a term counting where ``|e_r -+ B| < A``; ``bias=0`` is the classical DF.
 
         Returns
         -------
@@ -133,25 +138,28 @@ class LogQuantizerNonlinearity(ct.DescribingFunctionNonlinearity):
         """
         try:
             A = float(A)
+            B = float(bias)
         except (TypeError, ValueError):
-            raise ValidationError("A", A, "a finite amplitude >= 0") from None
+            raise ValidationError("A", A, "a finite amplitude >= 0 and a finite bias") from None
         if not (math.isfinite(A) and A >= 0):
             raise ValidationError("A", A, "a finite amplitude >= 0")
+        if not math.isfinite(B):
+            raise ValidationError("bias", bias, "a finite number")
         if A == 0.0:
             return 0.0
-        e, J = self.edges_and_jumps(A)
+        e, J = self.edges_and_jumps(abs(B) + A)
         if e.size == 0:
             return 0.0
-        c = np.sqrt(np.clip(1.0 - (e / A) ** 2, 0.0, None))
-        return float(4.0 / (math.pi * A) * np.dot(J, c))
+        c = np.sqrt(np.clip(1.0 - ((e - B) / A) ** 2, 0.0, None)) + np.sqrt(np.clip(1.0 - ((e + B) / A) ** 2, 0.0, None))
+        return float(2.0 / (math.pi * A) * np.dot(J, c))
 
     def __repr__(self):
         return (f"LogQuantizerNonlinearity(u_min={self.u_min:g}, level_ratio={self.level_ratio:g}, "
                 f"levels={self.levels}, sector=[{self.sector[0]:.6g}, {self.sector[1]:.6g}])")
 
 
-def describing_function_numeric(F, A, n_points: int = 20000) -> float:
-    """First Fourier sine coefficient of ``F(A sin th)`` over one period, divided by A.
+def describing_function_numeric(F, A, n_points: int = 20000, bias: float = 0.0) -> float:
+    """First Fourier sine coefficient of ``F(bias + A sin th)`` over one period, divided by A.
 
     A plain midpoint rule (an independent check of the exact formula; its error is of the
     order of one jump over ``n_points``).
@@ -160,5 +168,72 @@ def describing_function_numeric(F, A, n_points: int = 20000) -> float:
     if not (math.isfinite(A) and A > 0):
         raise ValidationError("A", A, "a finite amplitude > 0")
     th = (np.arange(n_points) + 0.5) * (2 * math.pi / n_points)
-    y = np.asarray(F(A * np.sin(th)), float)
+    y = np.asarray(F(float(bias) + A * np.sin(th)), float)
     return float(np.sum(y * np.sin(th)) * (2 * math.pi / n_points) / (math.pi * A))
+
+
+def _closed_stable(L, k: float) -> bool:
+    """Is the SISO loop ``k L`` stable under unity negative feedback?"""
+    A, B, C, D = (np.asarray(m, float) for m in (L.A, L.B, L.C, L.D))
+    Acl = A - k * B @ np.linalg.solve(np.eye(D.shape[0]) + k * D, C)
+    return bool(np.linalg.eigvals(Acl).real.max() < 0)
+
+
+def limit_cycles(fl, cfg: Config, amplitudes=None) -> list[dict]:
+    """Harmonic-balance predictions: where ``-1/N(A)`` meets the Nyquist curve of a frozen loop.
+
+    For each point of a :class:`~.linearize.FrozenLinearization` and each loop-at-a-time
+    ``L_i`` (other channel closed, quantizer as gain 1) with the LQ of axis ``i``: N is real,
+    so ``L_i(jw) = -1/N(A)`` holds at a phase crossover ``w_pc`` (``Im L_i = 0``,
+    ``Re L_i < 0``) with ``N(A) = -1/Re L_i(j w_pc)``. Crossovers are refined by root finding on
+    ``Im L_i``, amplitudes by root finding on ``N(A) - target`` over a grid of ``amplitudes``.
+    (The same intersections as ``control.describing_function_response``, which the tests check.)
+
+    Returns
+    -------
+    list of dict
+        One row per predicted oscillation: ``t``, ``loop`` (1, 2), ``A`` (amplitude of ``u``),
+        ``omega`` (rad/s), ``N`` (= N(A)) and ``stable``: the loop with the gain
+        ``N(0.98 A)`` is unstable and with ``N(1.02 A)`` stable, so the amplitude is restored
+        from both sides (Loeb's criterion, checked on the closed-loop poles).
+
+    Notes
+    -----
+    The DF assumes a zero-mean sinusoid at the quantizer; along the orbit ``u`` is mostly far
+    from zero, where the small-signal gain of the staircase is 0 (see the ``bias`` argument of
+    :meth:`LogQuantizerNonlinearity.describing_function`). A prediction here says what the loop
+    would do in an oscillation about ``u = 0`` at that frozen time, nothing more.
+    """
+    from scipy.optimize import brentq
+
+    from .linearize import loop_at_a_time
+
+    rows = []
+    for i in range(2):
+        F = LogQuantizerNonlinearity.from_config(cfg, i)
+        A = (np.geomspace(F.dead_zone * (1 + 1e-9), 1e3, 1500) if amplitudes is None
+             else np.sort(np.asarray(amplitudes, float)))
+        NA = np.array([F.describing_function(a) for a in A])
+        for k, t in enumerate(fl.times):
+            w = fl.omega
+            Lw = fl.margins[k]["axes"][i]["response"]
+            L = loop_at_a_time(fl.G[k], i)
+            im = Lw.imag
+            for m in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
+                if Lw.real[m] >= 0 and Lw.real[m + 1] >= 0:
+                    continue
+                wpc = brentq(lambda x, L=L: complex(L(1j * x)).imag, w[m], w[m + 1], xtol=1e-12 * w[m])
+                re = complex(L(1j * wpc)).real
+                if re >= 0:
+                    continue
+                target = -1.0 / re
+                g = NA - target
+                for q in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
+                    a = brentq(lambda x, F=F, y=target: F.describing_function(x) - y, A[q], A[q + 1],
+                               xtol=1e-12 * A[q])
+                    grows = not _closed_stable(L, F.describing_function(0.98 * a))
+                    decays = _closed_stable(L, F.describing_function(1.02 * a))
+                    rows.append({"t": float(t), "loop": i + 1, "A": float(a), "omega": float(wpc),
+                                 "N": float(target), "stable": bool(grows and decays)})
+    rows.sort(key=lambda r: (r["t"], r["loop"], r["A"]))
+    return rows

@@ -11,12 +11,12 @@ import numpy as np
 
 from ..errors import ValidationError
 from ..params import Config
-from .describing import LogQuantizerNonlinearity, describing_function_numeric
+from .describing import LogQuantizerNonlinearity, describing_function_numeric, limit_cycles
 from .floquet import orbit_floquet
 from .linearize import frozen_linearization
 from .plant import coriolis_coupling, resonances
 
-__all__ = ["FIGURES", "analyze", "describing_function_checks"]
+__all__ = ["FIGURES", "analyze", "describing_function_checks", "quantized_spectrum"]
 
 #: The figures :func:`analyze` writes, by file name.
 FIGURES = ("plant_bode.png", "loop_bode.png", "margins_along_orbit.png", "circle_check.png",
@@ -38,6 +38,49 @@ def describing_function_checks(cfg: Config, axis: int = 0, amplitudes=(0.3, 0.5,
             "exact_bounded": Fb.describing_function(A),
         })
     return rows
+
+
+def quantized_spectrum(cfg: Config, T: float = 2.0, dt: float = 1e-5, t_from: float = 0.5, band=(100.0, 2000.0)):
+    """Does the quantized loop oscillate where harmonic balance says it could? A simulation's answer.
+
+    One run with the LQ (fast engine, continuous RK4 at ``dt``); per axis, over ``t >= t_from``:
+    the fraction of time with ``|u| < 1`` (the DF's zero-mean picture needs ``u`` near 0), and
+    the strongest spectral line of ``u_q - mean`` (Hann window) inside ``band`` (rad/s) with its
+    height relative to the strongest line overall.
+    """
+    from ..simulate import simulate
+
+    res = simulate(cfg, T=T, dt=dt, mode="continuous", quantizer="log")
+    m = res.t >= t_from
+    rows = []
+    for i in range(2):
+        x = res.u_q[m, i] - res.u_q[m, i].mean()
+        X = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+        w = 2 * np.pi * np.fft.rfftfreq(x.size, dt)
+        sel = (w > band[0]) & (w < band[1])
+        j = int(np.argmax(X[sel]))
+        rows.append({"axis": i + 1, "frac_abs_u_below_1": float(np.mean(np.abs(res.u[m, i]) < 1.0)),
+                     "band_peak_omega": float(w[sel][j]), "band_peak_rel": float(X[sel][j] / X.max()),
+                     "main_peak_omega": float(w[int(np.argmax(X))])})
+    return rows
+
+
+def _lc_summary(rows, n_points):
+    if not rows:
+        return f"No intersection of -1/N(A) with the loops at any of the {n_points} points."
+    out = []
+    for loop in (1, 2):
+        r = [x for x in rows if x["loop"] == loop]
+        if not r:
+            out.append(f"Loop {loop}: no intersection at any of the {n_points} points.")
+            continue
+        pts = len({x["t"] for x in r})
+        st = [x for x in r if x["stable"]]
+        out.append(f"Loop {loop}: intersections at {pts} of {n_points} points, omega "
+                   f"{min(x['omega'] for x in r):.4g}..{max(x['omega'] for x in r):.4g} rad/s, amplitude of u "
+                   f"{min(x['A'] for x in r):.4g}..{max(x['A'] for x in r):.4g} ({len(st)} of {len(r)} stable by Loeb's "
+                   f"criterion); see limit_cycles.csv.")
+    return "\n".join(out)
 
 
 def _write_csv(path, rows):
@@ -89,7 +132,9 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     -------
     dict
         ``resonances``, ``frozen`` (FrozenLinearization), ``floquet`` (OrbitFloquet), ``df``
-        (rows of :func:`describing_function_checks`), ``files`` (written paths).
+        (rows of :func:`describing_function_checks`), ``limit_cycles`` (rows of
+        :func:`~.describing.limit_cycles`), ``spectrum`` (rows of :func:`quantized_spectrum`),
+        ``files`` (written paths).
     """
     import matplotlib
 
@@ -137,6 +182,8 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
 
     say("describing function ...")
     df_rows = describing_function_checks(cfg)
+    lc_rows = limit_cycles(fl, cfg)
+    sp_rows = quantized_spectrum(cfg)
     save(plots.plot_describing_function(cfg), "describing_function.png")
 
     say("Floquet analysis of the periodic orbit ...")
@@ -150,7 +197,10 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
                for k in range(r.multipliers.size)]
 
     for name, rows in (("resonances.csv", res_rows), ("frozen_margins.csv", fr_rows),
-                       ("describing_function.csv", df_rows), ("floquet.csv", fq_rows)):
+                       ("describing_function.csv", df_rows), ("floquet.csv", fq_rows),
+                       ("limit_cycles.csv", lc_rows), ("quantized_spectrum.csv", sp_rows)):
+        if not rows:
+            continue
         path = os.path.join(out, name)
         _write_csv(path, rows)
         files.append(path)
@@ -187,9 +237,18 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
         _md_table(df_rows, ["A", "exact", "fourier", "control", "exact_bounded"],
                   ["A", "N(A) exact", "Fourier (midpoint)", "control.describing_function", f"N = {cfg.quantizer.levels}"]),
         "",
+        "## Harmonic balance on the frozen loops (zero-mean sinusoid at the quantizer)", "",
+        _lc_summary(lc_rows, len(fl.times)),
+        "",
+        "Simulation with the LQ (continuous RK4, dt = 1e-5, t >= 0.5 s): spectrum of u_q.", "",
+        _md_table(sp_rows, ["axis", "frac_abs_u_below_1", "band_peak_omega", "band_peak_rel", "main_peak_omega"],
+                  ["axis", "time with abs(u) < 1", "strongest line in 100-2000 rad/s", "its height / main line",
+                   "main line [rad/s]"]),
+        "",
     ]
     path = os.path.join(out, "analysis_summary.md")
     with open(path, "w") as fh:
         fh.write("\n".join(md))
     files.append(path)
-    return {"resonances": res, "frozen": fl, "floquet": of, "df": df_rows, "files": files}
+    return {"resonances": res, "frozen": fl, "floquet": of, "df": df_rows, "limit_cycles": lc_rows,
+            "spectrum": sp_rows, "files": files}
