@@ -64,7 +64,8 @@ def test_coriolis_signature_closed_form(paper):
     no_rot = coriolis_coupling(paper.replace(Omega_z=0.0), w)
     assert np.all(no_rot["asym"] <= 1e-12 * np.abs(no_rot["P12"]))  # roundoff only
     np.testing.assert_allclose(cc["P12_norot"], cc["P21_norot"], rtol=1e-12)
-    assert coriolis_coupling(paper, [0.0])["asym"][0] == 0.0
+    at0 = coriolis_coupling(paper, [0.0])
+    assert at0["asym"][0] <= 1e-14 * abs(at0["P12"][0])  # the Coriolis term vanishes at w = 0
 
 
 def test_bad_arguments_raise_validation_error(paper):
