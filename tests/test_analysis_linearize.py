@@ -113,3 +113,17 @@ def test_open_loop_structure_and_validation(paper):
         frozen_linearization(paper, times=[-1.0])
     with pytest.raises(mg.ValidationError, match="eta"):
         loop_margins(ct.ss(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((2, 1)), np.zeros((2, 2))), [2.0, 0.1])
+
+
+def test_closing_through_quantizer_gains(fl):
+    for k in range(len(fl.times)):
+        np.testing.assert_allclose(fl.closed_at_gain(k, 1.0).A, fl.closed[k].A, rtol=0,
+                                   atol=1e-6 * np.abs(fl.closed[k].A).max())
+    # the circle criterion is sufficient: where it holds, every constant gain of the sector is stabilising
+    for k, row in enumerate(fl.table()):
+        if row["circle_ok"]:
+            assert row["corners_stable"]
+            for g in ([1 - fl.eta[0], 1 + fl.eta[1]], 1.0, 1 + fl.eta[0]):
+                assert np.linalg.eigvals(fl.closed_at_gain(k, g).A).real.max() < 0
+    with pytest.raises(mg.ValidationError, match="gain"):
+        fl.closed_at_gain(0, [np.nan, 1.0])

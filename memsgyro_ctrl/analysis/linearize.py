@@ -188,6 +188,27 @@ class FrozenLinearization:
         """Loop transfer matrix ``L = -G`` at point ``k`` (negative-feedback convention)."""
         return -self.G[k]
 
+    def closed_at_gain(self, k: int, gain) -> ct.StateSpace:
+        """Point ``k`` closed through a quantizer gain ``u_q = diag(gain) u`` instead of 1.
+
+        ``gain`` is a number or one per axis; the corners of the sector are
+        ``1 -+ eta`` on each axis.
+        """
+        g = np.broadcast_to(np.asarray(gain, float), (2,))
+        if not np.all(np.isfinite(g)):
+            raise ValidationError("gain", gain, "finite quantizer gains")
+        G = self.G[k]
+        Kg = np.diag(g)
+        M = np.linalg.solve(np.eye(2) - G.D @ Kg, G.C)
+        return ct.ss(G.A + G.B @ Kg @ M, np.zeros((G.nstates, 0)), np.zeros((0, G.nstates)), np.zeros((0, 0)),
+                     states=G.state_labels, name=f"closed_gain_{k}")
+
+    def sector_corners_stable(self, k: int) -> bool:
+        """Is the frozen loop at point ``k`` stable at the four corners of the sector box?"""
+        lo, hi = 1 - self.eta, 1 + self.eta
+        corners = [(a, b) for a in (lo[0], hi[0]) for b in (lo[1], hi[1])]
+        return all(np.linalg.eigvals(self.closed_at_gain(k, c).A).real.max() < 0 for c in corners)
+
     def poles(self) -> np.ndarray:
         """(m, n) closed-loop eigenvalues at each point, sorted by real part (descending)."""
         out = []
@@ -197,7 +218,11 @@ class FrozenLinearization:
         return np.array(out)
 
     def table(self) -> list[dict]:
-        """One row per point: time, slowest closed-loop pole, per-axis margins, sensitivity peaks."""
+        """One row per point: time, slowest closed-loop pole, per-axis margins, sensitivity peaks.
+
+        ``corners_stable``: the loop closed through constant gains at the four corners of the
+        sector box is stable (necessary for the circle criterion, not sufficient).
+        """
         rows = []
         for k, t in enumerate(self.times):
             m = self.margins[k]
@@ -208,7 +233,8 @@ class FrozenLinearization:
                 row |= {f"gm{i + 1}_db": a["gm_db"], f"pm{i + 1}_deg": a["pm_deg"], f"wgc{i + 1}": a["wgc"],
                         f"sm{i + 1}": a["sm"]}
             row |= {"S_peak_db": m["S_peak_db"], "w_S_peak": m["w_S_peak"], "T_peak": m["T_peak"],
-                    "circle_margin": m["circle_margin"], "circle_ok": m["circle_ok"]}
+                    "circle_margin": m["circle_margin"], "circle_ok": m["circle_ok"],
+                    "corners_stable": self.sector_corners_stable(k)}
             rows.append(row)
         return rows
 

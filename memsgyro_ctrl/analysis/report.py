@@ -218,9 +218,9 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
         (f"## Frozen-time loops at the plant input (quantizer as gain 1; sector [1-eta, 1+eta], "
         f"eta = {eta[0]:.5f}, {eta[1]:.5f})"), "",
         _md_table(fr_rows, ["t", "max_re_pole", "nominal_stable", "pm1_deg", "gm1_db", "pm2_deg", "gm2_db", "sm1", "sm2", "S_peak_db",
-                            "T_peak", "circle_margin", "circle_ok"],
+                            "T_peak", "circle_margin", "circle_ok", "corners_stable"],
                   ["t [s]", "max Re pole", "stable", "PM1 [deg]", "GM1 [dB]", "PM2 [deg]", "GM2 [dB]", "min|1+L1|",
-                   "min|1+L2|", "peak S [dB]", "peak T", "1/(eta peak T)", "circle ok"]),
+                   "min|1+L2|", "peak S [dB]", "peak T", "1/(eta peak T)", "circle ok", "corners stable"]),
         "",
         "## Periodic orbit (reference only, disturbance off): Floquet", "",
         (f"Period T = {s['period']:.6f} s from t0 = {s['t0']:.4f} s; periodicity of the run "
