@@ -100,7 +100,7 @@ def test_bad_arguments_are_refused(run):
         plotting.funnel_audit({})
 
 
-@pytest.mark.parametrize("name", ["memsgyro_ctrl.plotting", "memsgyro_ctrl.study"])
+@pytest.mark.parametrize("name", ["memsgyro_ctrl.plotting", "memsgyro_ctrl.study", "memsgyro_ctrl.study.timing"])
 def test_docstring_examples(name):
     import doctest
     import importlib

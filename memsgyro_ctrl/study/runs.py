@@ -19,7 +19,7 @@ import pandas as pd
 from .. import presets
 from ..errors import ValidationError
 from ..simulate import SimulationResult, simulate
-from .timing import TIMING_METHOD, update_time
+from .timing import TIMING_METHOD, update_times
 
 __all__ = ["FULL", "QUICK", "Study", "StudySettings", "run_study", "study_steps"]
 
@@ -51,8 +51,8 @@ class StudySettings:
     t_steady: float = 0.5
     node_counts: tuple = (5, 10, 20, 50, 100, 200)
     main_mode: str = "sampled"
-    timing_iters: int = 2_000_000
-    timing_repeats: int = 5
+    timing_iters: int = 1_000_000
+    timing_repeats: int = 9
     name: str = "full"
 
     def __post_init__(self):
@@ -193,10 +193,10 @@ def run_study(settings: StudySettings = FULL, progress=None) -> Study:
               "repeats": settings.timing_repeats}
     for n in settings.node_counts:
         kw["n_iter"] = max(2000, settings.timing_iters // n)
+        times = update_times(n, **kw)
         for est, label in (("mlp", "MLP"), ("rbf", "RBFNN")):
-            rows.append({"estimator": label, "nodes": n,
-                         "update_time_ns": 1e9 * update_time(est, n, part="update", **kw),
-                         "weights_time_ns": 1e9 * update_time(est, n, part="weights", **kw)})
+            rows.append({"estimator": label, "nodes": n, "update_time_ns": 1e9 * times[(est, "update")],
+                         "weights_time_ns": 1e9 * times[(est, "weights")]})
         tick(f"timing of the estimator updates, n = {n}")
     study.timing = pd.DataFrame(rows)
     study.wall_times["timing_s"] = time.perf_counter() - t0
