@@ -131,7 +131,7 @@ def plot_margins(fl):
     for i, mk in ((1, "o-"), (2, "s-")):
         axs[0, 0].plot(t, [r[f"pm{i}_deg"] for r in rows], mk, label=f"PM{i} (loop {i})")
         gm = np.array([r[f"gm{i}_db"] for r in rows])
-        axs[0, 1].plot(t, np.where(np.isfinite(gm), gm, np.nan), mk, label=f"GM{i}")
+        axs[0, 1].plot(t, np.where(np.isfinite(gm), gm, np.nan), mk, label=f"GM{i} (no point: no phase crossover, GM = inf)")
         axs[1, 1].plot(t, [r[f"sm{i}"] for r in rows], mk, label=f"min |1 + L{i}| (loop {i})")
     axs[0, 0].set_ylabel("phase margin [deg]")
     axs[0, 1].set_ylabel("gain margin [dB] (< 0: decrease margin)")
