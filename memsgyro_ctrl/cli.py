@@ -67,10 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
     for modname in SUBCOMMAND_MODULES:
         try:
             mod = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            if exc.name and modname.startswith(exc.name):
-                continue  # that part of the toolbox is not installed in this checkout
-            raise
+        except ImportError as exc:
+            # one broken part of the toolbox must not take the other subcommands with it
+            print(f"memsgyro: the subcommands of {modname} are unavailable: {exc}", file=sys.stderr)
+            continue
         mod.add_parser(sub)
     return parser
 
