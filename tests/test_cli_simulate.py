@@ -31,3 +31,11 @@ def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
 def test_python_dash_m_entry_point():
     out = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", "--help"], capture_output=True, text=True, check=True)
     assert "simulate" in out.stdout
+
+
+def test_a_broken_subcommand_module_does_not_break_the_others(monkeypatch, capsys):
+    from memsgyro_ctrl import cli
+
+    monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("memsgyro_ctrl.no_such_part",) + cli.SUBCOMMAND_MODULES)
+    assert cli.main(["simulate", "--T", "0.01"]) == 0
+    assert "memsgyro_ctrl.no_such_part are unavailable" in capsys.readouterr().err
