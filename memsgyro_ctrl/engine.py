@@ -260,6 +260,69 @@ def _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, x
     return guarded
 
 
+def _make_run_one(SC, SE, SQ):
+    """The loop of :func:`run_one`. Structure codes ``SC, SE, SQ`` >= 0 are compile-time constants that
+    replace the ``ctrl, est, quant`` arguments (the compiler then drops the other
+    structures' branches); -1 takes them from the arguments."""
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def loop(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bound, out_x, out_sig, info):
+        if SC >= 0:
+            ctrl = SC
+        if SE >= 0:
+            est = SE
+        if SQ >= 0:
+            quant = SQ
+        nx = x0.shape[0]
+        n = centers.shape[0]
+        x = x0.copy()
+        xs = np.empty(nx)
+        k1 = np.empty(nx)
+        k2 = np.empty(nx)
+        k3 = np.empty(nx)
+        k4 = np.empty(nx)
+        sig = np.zeros((NSIG, 2))
+        sig_s = np.zeros((NSIG, 2))
+        h = np.empty(n)
+        uq = np.zeros(2)
+        hold = mode == 1
+        guarded = 0
+        rec = 0
+        for k in range(n_steps + 1):
+            t = t0 + k * dt
+            # the accepted point: signals for the record, the first RK stage, the held input
+            record = k % stride == 0 or k == n_steps
+            guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h,
+                                     SIG_ALL if record else SIG_CHECK)
+            if record:
+                status, where, val = _check(t, x, sig, p, ctrl, bound)
+                out_x[rec, :] = x
+                out_sig[rec, :, :] = sig
+                rec += 1
+                if status != STATUS_OK:
+                    info[0] = status
+                    info[1] = rec - 1
+                    info[2] = where
+                    info[3] = val
+                    info[4] = guarded
+                    info[5] = rec
+                    return
+            if k == n_steps:
+                break
+            if hold:
+                uq[0] = sig[S_UQ, 0]
+                uq[1] = sig[S_UQ, 1]
+            guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
+        info[0] = STATUS_OK
+        info[4] = guarded
+        info[5] = rec
+    return loop
+
+
+_run_one_any = _make_run_one(-1, -1, -1)
+_run_one_ppc_mlp_log = _make_run_one(CONTROLLERS['ppc'], ESTIMATORS['mlp'], QUANTIZERS['log'])
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def run_one(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bound, out_x, out_sig, info):
     """Integrate one scenario for ``n_steps`` steps of ``dt``.
@@ -269,49 +332,10 @@ def run_one(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bou
     status, index of the failing record, failing state/axis, the value, the number of
     guarded stage evaluations, the number of recorded points.
     """
-    nx = x0.shape[0]
-    n = centers.shape[0]
-    x = x0.copy()
-    xs = np.empty(nx)
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    sig = np.zeros((NSIG, 2))
-    sig_s = np.zeros((NSIG, 2))
-    h = np.empty(n)
-    uq = np.zeros(2)
-    hold = mode == 1
-    guarded = 0
-    rec = 0
-    for k in range(n_steps + 1):
-        t = t0 + k * dt
-        # the accepted point: signals for the record, the first RK stage, the held input
-        record = k % stride == 0 or k == n_steps
-        guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h,
-                                 SIG_ALL if record else SIG_CHECK)
-        if record:
-            status, where, val = _check(t, x, sig, p, ctrl, bound)
-            out_x[rec, :] = x
-            out_sig[rec, :, :] = sig
-            rec += 1
-            if status != STATUS_OK:
-                info[0] = status
-                info[1] = rec - 1
-                info[2] = where
-                info[3] = val
-                info[4] = guarded
-                info[5] = rec
-                return
-        if k == n_steps:
-            break
-        if hold:
-            uq[0] = sig[S_UQ, 0]
-            uq[1] = sig[S_UQ, 1]
-        guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
-    info[0] = STATUS_OK
-    info[4] = guarded
-    info[5] = rec
+    if ctrl == 0 and est == 0 and quant == 1:  # the paper's structure, compiled for itself
+        _run_one_ppc_mlp_log(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bound, out_x, out_sig, info)
+    else:
+        _run_one_any(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, stride, bound, out_x, out_sig, info)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
@@ -342,6 +366,102 @@ NMET = len(METRICS)
  M_MARGIN, _M_MARGIN2, M_PEAKU, _M_PEAKU2, M_NSTEADY) = range(NMET)
 
 
+def _make_run_metrics(SC, SE, SQ):
+    """The loop of :func:`run_metrics`. Structure codes ``SC, SE, SQ`` >= 0 are compile-time constants that
+    replace the ``ctrl, est, quant`` arguments (the compiler then drops the other
+    structures' branches); -1 takes them from the arguments."""
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def loop(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out):
+        if SC >= 0:
+            ctrl = SC
+        if SE >= 0:
+            est = SE
+        if SQ >= 0:
+            quant = SQ
+        nx = x0.shape[0]
+        n = centers.shape[0]
+        x = x0.copy()
+        xs = np.empty(nx)
+        k1 = np.empty(nx)
+        k2 = np.empty(nx)
+        k3 = np.empty(nx)
+        k4 = np.empty(nx)
+        sig = np.zeros((NSIG, 2))
+        sig_s = np.zeros((NSIG, 2))
+        h = np.empty(n)
+        uq = np.zeros(2)
+        hold = mode == 1
+        guarded = 0
+        cnt = 0
+        mean = np.zeros(2)
+        m2 = np.zeros(2)
+        emax = np.zeros(2)
+        margin = np.full(2, np.inf)
+        peak = np.zeros(2)
+        prev = np.zeros(2)
+        trans = np.zeros(2)
+        status = STATUS_OK
+        where = 0
+        val = 0.0
+        k_last = n_steps
+        for k in range(n_steps + 1):
+            t = t0 + k * dt
+            guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h, SIG_CHECK)
+            steady = t >= t_from - 1e-12
+            if steady:
+                cnt += 1
+            for i in range(2):
+                b = NG + i * NA
+                zeta = sig[S_ZETA, i]
+                mg = min(p[b + EPSUP] - zeta, zeta + p[b + EPSLO])
+                if not mg >= margin[i]:  # NaN propagates
+                    margin[i] = mg
+                au = abs(sig[S_U, i])
+                if not au <= peak[i]:
+                    peak[i] = au
+                if steady:
+                    e = sig[S_EP, i]
+                    d = e - mean[i]
+                    mean[i] += d / cnt
+                    m2[i] += d * (e - mean[i])
+                    if not abs(e) <= emax[i]:
+                        emax[i] = abs(e)
+            status, where, val = _check(t, x, sig, p, ctrl, bound)
+            if status != STATUS_OK:
+                k_last = k
+                break
+            if k == n_steps:
+                break
+            for i in range(2):
+                q = sig[S_UQ, i]
+                if k == 0 or q != prev[i]:
+                    trans[i] += 1.0
+                prev[i] = q
+            if hold:
+                uq[0] = sig[S_UQ, 0]
+                uq[1] = sig[S_UQ, 1]
+            guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
+        out[M_STATUS] = status
+        out[M_STEP] = k_last if status != STATUS_OK else -1
+        out[M_WHERE] = where
+        out[M_VALUE] = val
+        out[M_GUARDED] = guarded
+        out[M_POINTS] = k_last + 1
+        out[M_NSTEADY] = cnt
+        for i in range(2):
+            out[M_TRANS + i] = trans[i]
+            out[M_STD + i] = math.sqrt(m2[i] / cnt) if cnt > 0 else np.nan
+            out[M_MAX + i] = emax[i] if cnt > 0 else np.nan
+            out[M_MARGIN + i] = margin[i]
+            out[M_PEAKU + i] = peak[i]
+    return loop
+
+
+_run_metrics_any = _make_run_metrics(-1, -1, -1)
+_run_metrics_ppc_mlp_log = _make_run_metrics(CONTROLLERS['ppc'], ESTIMATORS['mlp'], QUANTIZERS['log'])
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def run_metrics(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out):
     """Integrate one scenario as :func:`run_one` does, keeping only its figures of merit.
@@ -362,82 +482,10 @@ def run_metrics(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from,
     0/1 for the funnel, state index for the others) and ``value`` set, with the metrics
     covering the run up to that point (as ``simulate(..., on_violation="stop")`` would).
     """
-    nx = x0.shape[0]
-    n = centers.shape[0]
-    x = x0.copy()
-    xs = np.empty(nx)
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    sig = np.zeros((NSIG, 2))
-    sig_s = np.zeros((NSIG, 2))
-    h = np.empty(n)
-    uq = np.zeros(2)
-    hold = mode == 1
-    guarded = 0
-    cnt = 0
-    mean = np.zeros(2)
-    m2 = np.zeros(2)
-    emax = np.zeros(2)
-    margin = np.full(2, np.inf)
-    peak = np.zeros(2)
-    prev = np.zeros(2)
-    trans = np.zeros(2)
-    status = STATUS_OK
-    where = 0
-    val = 0.0
-    k_last = n_steps
-    for k in range(n_steps + 1):
-        t = t0 + k * dt
-        guarded += evaluate_into(t, x, p, centers, ctrl, est, quant, False, uq, k1, sig, h, SIG_CHECK)
-        steady = t >= t_from - 1e-12
-        if steady:
-            cnt += 1
-        for i in range(2):
-            b = NG + i * NA
-            zeta = sig[S_ZETA, i]
-            mg = min(p[b + EPSUP] - zeta, zeta + p[b + EPSLO])
-            if not mg >= margin[i]:  # NaN propagates
-                margin[i] = mg
-            au = abs(sig[S_U, i])
-            if not au <= peak[i]:
-                peak[i] = au
-            if steady:
-                e = sig[S_EP, i]
-                d = e - mean[i]
-                mean[i] += d / cnt
-                m2[i] += d * (e - mean[i])
-                if not abs(e) <= emax[i]:
-                    emax[i] = abs(e)
-        status, where, val = _check(t, x, sig, p, ctrl, bound)
-        if status != STATUS_OK:
-            k_last = k
-            break
-        if k == n_steps:
-            break
-        for i in range(2):
-            q = sig[S_UQ, i]
-            if k == 0 or q != prev[i]:
-                trans[i] += 1.0
-            prev[i] = q
-        if hold:
-            uq[0] = sig[S_UQ, 0]
-            uq[1] = sig[S_UQ, 1]
-        guarded += _advance(t, dt, x, p, centers, ctrl, est, quant, hold, uq, k1, k2, k3, k4, xs, sig_s, h)
-    out[M_STATUS] = status
-    out[M_STEP] = k_last if status != STATUS_OK else -1
-    out[M_WHERE] = where
-    out[M_VALUE] = val
-    out[M_GUARDED] = guarded
-    out[M_POINTS] = k_last + 1
-    out[M_NSTEADY] = cnt
-    for i in range(2):
-        out[M_TRANS + i] = trans[i]
-        out[M_STD + i] = math.sqrt(m2[i] / cnt) if cnt > 0 else np.nan
-        out[M_MAX + i] = emax[i] if cnt > 0 else np.nan
-        out[M_MARGIN + i] = margin[i]
-        out[M_PEAKU + i] = peak[i]
+    if ctrl == 0 and est == 0 and quant == 1:  # the paper's structure, compiled for itself
+        _run_metrics_ppc_mlp_log(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out)
+    else:
+        _run_metrics_any(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
