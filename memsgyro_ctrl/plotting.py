@@ -195,11 +195,13 @@ def tracking_errors(res, t_steady: float | None = None, title: str | None = None
     m = res.window(t0, t1)
     for i in range(2):
         ax = axes[i, 0]
-        draw_funnel(ax, res, i, label=r"funnel $-\varepsilon_{lo}\rho,\ \varepsilon_{up}\rho$")
+        draw_funnel(ax, res, i, label=r"funnel $(-\varepsilon_{lo}\rho, \varepsilon_{up}\rho)$")
         ax.plot(res.t, res.e_p[:, i], color=C_MAIN, label=f"$e_{{p{i + 1}}}$")
         ax.set_ylabel(f"$e_{{p{i + 1}}}$")
         ax.set_title(f"Tracking error, {AXIS_NAMES[i]}")
-        ax.legend(loc="lower right")
+        lo, hi = res.eps_bounds
+        ax.set_ylim(1.1 * min(lo[:, i].min(), res.e_p[:, i].min()), 1.9 * max(hi[:, i].max(), res.e_p[:, i].max()))
+        ax.legend(loc="upper right")
         ax2 = axes[i, 1]
         ax2.plot(res.t[m], res.e_p[m, i], color=C_MAIN, lw=0.8, label=f"$e_{{p{i + 1}}}$")
         ax2.set_ylabel(f"$e_{{p{i + 1}}}$")
