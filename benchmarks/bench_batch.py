@@ -1,0 +1,75 @@
+"""Batch throughput of the fast engine, and how time grows with T and B.
+
+Run: ``python benchmarks/bench_batch.py``
+
+Scenario-seconds per wall second (B * T / wall time) of ``simulate_batch(record="metrics")``
+at B = 1, 100, 1000 on the 1 s study (dt = 1e-4, sampled mode, the paper preset with Omega_z
+drawn within +-20 %), on numba's threads (``parallel=True``, as many as cores) and on one
+thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from _common import header
+
+import memsgyro_ctrl as mg
+
+DT = 1e-4
+
+
+def _cfgs(B, seed=0):
+    cfg = mg.presets.paper()
+    rng = np.random.default_rng(seed)
+    return [cfg.replace(Omega_z=float(w)) for w in cfg.plant.Omega_z * (1 + 0.2 * rng.uniform(-1, 1, B))]
+
+
+def _wall(cfgs, T, parallel=True, repeat=3):
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = mg.simulate_batch(cfgs, T=T, dt=DT, mode="sampled", record="metrics", parallel=parallel)
+        best = min(best, time.perf_counter() - t0)
+    assert (out.metrics["status"] == "ok").all()
+    return best
+
+
+def main() -> int:
+    header("batch throughput, simulate_batch(record='metrics'), sampled mode, dt = 1e-4")
+    mg.simulate_batch(_cfgs(2), T=0.01, dt=DT, mode="sampled", record="metrics")  # compile
+    mg.simulate_batch(_cfgs(2), T=0.01, dt=DT, mode="sampled", record="metrics", parallel=False)
+    print("\n-- throughput on the 1 s study (scenario-seconds per wall second)")
+    base = None
+    for B in (1, 100, 1000):
+        cfgs = _cfgs(B)
+        rep = 5 if B == 1 else (3 if B == 100 else 1)
+        w_par = _wall(cfgs, 1.0, True, rep)
+        w_ser = _wall(cfgs, 1.0, False, rep)
+        thr = B * 1.0 / w_par
+        base = base or thr
+        print(f"   B = {B:5d}: threads {w_par:8.3f} s -> {thr:7.1f} scenario-s/s ({thr / base:4.2f}x B=1)   "
+              f"one thread {w_ser:8.3f} s -> {B / w_ser:7.1f} scenario-s/s   thread speed-up {w_ser / w_par:4.2f}")
+    print("\n-- wall time against T (B = 100, threads)")
+    ref = None
+    for T in (0.25, 0.5, 1.0):
+        w = _wall(_cfgs(100), T, True, 3)
+        ref = ref or w / T
+        print(f"   T = {T:4.2f} s: {w:7.3f} s   per simulated second {w / T:6.3f} s   ({w / T / ref:4.2f}x T=0.25)")
+    print("\n-- wall time against B (T = 0.25 s, threads)")
+    ref = None
+    for B in (10, 100, 1000):
+        w = _wall(_cfgs(B), 0.25, True, 3 if B < 1000 else 1)
+        ref = ref or w / B
+        print(f"   B = {B:5d}: {w:7.3f} s   per scenario {w / B * 1e3:7.2f} ms   ({w / B / ref:4.2f}x B=10)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
