@@ -22,13 +22,29 @@ from .simulate import SimulationResult, simulate
 # --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
 from .batch import BatchResult, simulate_batch  # noqa: E402
 from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep  # noqa: E402
-from . import plotting, study  # noqa: E402
-from . import analysis  # noqa: E402
 
 __version__ = "0.1.0"
 
+# the heavier parts (matplotlib, pandas, the analysis) load when first used: mg.study, mg.analysis, mg.plotting
+_LAZY_SUBPACKAGES = ("plotting", "study", "analysis")
+
+
+def __getattr__(name):
+    if name in _LAZY_SUBPACKAGES:
+        import importlib
+
+        mod = importlib.import_module(f".{name}", __name__)
+        globals()[name] = mod
+        return mod
+    raise AttributeError(f"module 'memsgyro_ctrl' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_LAZY_SUBPACKAGES))
+
 __all__ = [
-    "blocks", "kernels", "metrics", "presets", "signals",
+    "blocks", "kernels", "metrics", "presets", "signals", "plotting", "study", "analysis",
+    "simulate_batch", "BatchResult", "sweep", "SweepResult", "monte_carlo", "MonteCarloResult",
     "build_closed_loop", "closed_loop_outputs", "initial_state", "simulate", "SimulationResult",
     "Config", "PlantParams", "DisturbanceParams", "ReferenceParams", "FunnelParams", "QuantizerParams",
     "EstimatorParams", "DSCParams", "LawParams", "PhysicalGyro", "nondimensionalize",
