@@ -217,6 +217,7 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     parallel : bool
         Spread the scenarios over numba's threads (``numba.set_num_threads`` sets how many);
         ``False`` runs them one after the other in this thread (useful inside a process pool).
+        A batch of one scenario always runs in this thread.
 
     Returns
     -------
@@ -276,7 +277,7 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     t0 = _time.perf_counter()
     if record == "metrics":
         out = np.zeros((B, _eng.NMET))
-        if parallel:
+        if parallel and B > 1:  # one scenario: no threads to start
             _eng.run_batch_metrics(P, C, X0, *codes, 0.0, dt, n_steps, t_from, divergence_bound, out)
         else:
             for b in range(B):
@@ -297,7 +298,7 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     out_x = np.zeros((B, m, nx))
     out_sig = np.zeros((B, m, _eng.NSIG, 2))
     out_info = np.zeros((B, 6))
-    if parallel:
+    if parallel and B > 1:
         _eng.run_batch(P, C, X0, *codes, 0.0, dt, n_steps, int(stride), divergence_bound, out_x, out_sig, out_info)
     else:
         for b in range(B):
