@@ -204,6 +204,8 @@ def test_sweep_command_writes_refuses_and_resumes(tmp_path, capsys):
     assert main([*argv, "--resume"]) == 0
     assert "0 points run, 4 found done" in capsys.readouterr().out
     assert (out / "sweep.csv").read_text() == before
+    assert main(["sweep", "--out", str(out), "--T", "0.05", "--resume", "--no-progress"]) == 0  # grid from the file
+    assert "0 points run, 4 found done" in capsys.readouterr().out
     meta = json.loads((out / "sweep.csv.meta.json").read_text())
     assert meta["names"] == ["level_ratio", "u_min"] and meta["settings"]["T"] == 0.05
 

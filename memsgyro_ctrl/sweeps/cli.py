@@ -92,7 +92,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on the dask.distributed scheduler at ADDRESS (e.g. tcp://host:8786)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="continue the sweep in DIR (same grid and settings)")
+    g.add_argument("--resume", action="store_true",
+                   help="continue the sweep in DIR (its grid unless --grid is given; the same --T, --dt, ...)")
     g.add_argument("--force", action="store_true", help="write into a non-empty DIR, replacing the sweep's files")
     p.set_defaults(func=_run_sweep)
 
@@ -154,6 +155,14 @@ def _run_sweep(args) -> int:
     if args.resume and not os.path.exists(path):
         print(f"{prog}: error: --resume: {path} does not exist (nothing to resume).", file=sys.stderr)
         return 2
+    if args.resume and not args.grid:  # the grid of the sweep being resumed
+        try:
+            with open(path + ".meta.json") as f:
+                grid = json.load(f)["points"]
+        except (OSError, ValueError, KeyError):
+            print(f"{prog}: error: --resume without --grid: {path}.meta.json does not give the grid; "
+                  "pass the --grid options of the sweep.", file=sys.stderr)
+            return 2
     client = None
     try:
         if args.scheduler:

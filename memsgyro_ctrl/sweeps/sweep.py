@@ -391,7 +391,8 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
     by_key = dict(zip(keys, points))
     cfg_by_key = dict(zip(keys, cfgs))
     columns = _columns(names)
-    meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names, "settings": settings}
+    meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names, "settings": settings,
+            "points": points}
 
     done: dict[str, dict] = {}
     path = None
