@@ -150,3 +150,24 @@ def test_engine_metric_layout_is_consistent():
 def test_docstring_example():
     res = doctest.testmod(batch, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert res.failed == 0
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_the_specialised_loops_equal_the_generic_ones(paper, mode):
+    """run_one / run_metrics compile the paper's structure on its own: same results, bit for bit."""
+    p, C = engine.pack_params(paper), np.asarray(paper.estimator.centers, float)
+    x0 = engine.initial_state(paper, "ppc", "mlp")
+    n, m = 400, 401
+    outs = []
+    for fn in (engine._run_one_ppc_mlp_log, engine._run_one_any):
+        ox, os_, info = np.zeros((m, x0.size)), np.zeros((m, engine.NSIG, 2)), np.zeros(6)
+        fn(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 1, 1e9, ox, os_, info)
+        outs.append((ox, os_, info))
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)
+    mets = []
+    for fn in (engine._run_metrics_ppc_mlp_log, engine._run_metrics_any):
+        out = np.zeros(engine.NMET)
+        fn(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 0.02, 1e9, out)
+        mets.append(out)
+    np.testing.assert_array_equal(*mets)
