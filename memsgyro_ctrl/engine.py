@@ -450,7 +450,8 @@ def _make_run_metrics(SC, SE, SQ):
         out[M_POINTS] = k_last + 1
         out[M_NSTEADY] = cnt
         for i in range(2):
-            out[M_TRANS + i] = trans[i]
+            # a run stopped at its first sample: that sample, as metrics.transmissions counts it
+            out[M_TRANS + i] = trans[i] if k_last > 0 else 1.0
             out[M_STD + i] = math.sqrt(m2[i] / cnt) if cnt > 0 else np.nan
             out[M_MAX + i] = emax[i] if cnt > 0 else np.nan
             out[M_MARGIN + i] = margin[i]
@@ -471,7 +472,8 @@ def run_metrics(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from,
     ``METRICS``) what :mod:`memsgyro_ctrl.metrics` computes from a full record:
 
     - ``transmissions``: samples of ``u_q`` at ``t_k < T`` that differ from the previous
-      one, the first counted (``metrics.transmissions``);
+      one, the first counted (``metrics.transmissions``; a run stopped at its first sample
+      counts that sample);
     - ``steady_std`` / ``steady_max``: population standard deviation (Welford's update) and
       largest ``|e_p|`` over ``t >= t_from``; ``steady_points`` samples were in that window;
     - ``funnel_margin``: ``min_t min(eps_up - zeta, zeta + eps_lo)`` over every point;

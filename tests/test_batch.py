@@ -171,3 +171,18 @@ def test_the_specialised_loops_equal_the_generic_ones(paper, mode):
         fn(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 0.02, 1e9, out)
         mets.append(out)
     np.testing.assert_array_equal(*mets)
+
+
+@pytest.mark.parametrize("bound", [0.5, 50.0])
+def test_divergence_is_recorded_like_simulate_reports_it(paper, bound):
+    """A bound below |x_p(0)| fails at the first sample; a moderate one in the transient."""
+    res = mg.simulate(paper, T=T, dt=DT, on_violation="stop", divergence_bound=bound)
+    assert res.violation["kind"] == "diverged"
+    for record in ("full", "metrics"):
+        row = mg.simulate_batch([paper], T=T, dt=DT, t_from=T_FROM, record=record,
+                                divergence_bound=bound).metrics.iloc[0]
+        assert row["status"] == "diverged"
+        assert row["t_violation"] == pytest.approx(res.violation["t"], abs=1e-12)
+        assert row["violation_where"] == res.violation["where"]
+        np.testing.assert_array_equal([row["transmissions_1"], row["transmissions_2"]], mg.metrics.transmissions(res))
+        np.testing.assert_array_equal([row["funnel_margin_1"], row["funnel_margin_2"]], mg.metrics.funnel_margin(res))
