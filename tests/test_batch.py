@@ -173,9 +173,9 @@ def test_the_specialised_loops_equal_the_generic_ones(paper, mode):
     np.testing.assert_array_equal(*mets)
 
 
-@pytest.mark.parametrize("bound", [0.5, 50.0])
+@pytest.mark.parametrize("bound", [0.5, 194.0])
 def test_divergence_is_recorded_like_simulate_reports_it(paper, bound):
-    """A bound below |x_p(0)| fails at the first sample; a moderate one in the transient."""
+    """A bound below |x_p(0)| fails at the first sample; 194 fails in the transient (|abar_1| peaks at 195)."""
     res = mg.simulate(paper, T=T, dt=DT, on_violation="stop", divergence_bound=bound)
     assert res.violation["kind"] == "diverged"
     for record in ("full", "metrics"):
