@@ -30,10 +30,9 @@ import numpy as np
 
 from . import engine as _eng
 from . import metrics as _metrics
-from .closed_loop import _check_structure
 from .errors import ValidationError
 from .params import Config
-from .simulate import _check_positive, _raise_or_stop, _result_from_engine, _state_name, _steps
+from .simulate import _raise_or_stop, _result_from_engine, _state_name, check_run_arguments
 
 __all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_row", "simulate_batch"]
 
@@ -242,17 +241,10 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
     ['ok', 'ok']
     """
     cfgs = _as_configs(cfgs)
-    if mode not in _eng.MODES:
-        raise ValidationError("mode", mode, f"one of {list(_eng.MODES)}")
     if record not in RECORDS:
         raise ValidationError("record", record, f"one of {list(RECORDS)}")
-    _check_structure(controller, estimator, quantizer)
-    if quantizer == "none":
-        quantizer = None
-    T = _check_positive("T", T)
-    dt = _check_positive("dt", dt)
-    n_steps = _steps(T, dt)
-    divergence_bound = _check_positive("divergence_bound", divergence_bound)
+    quantizer, T, dt, n_steps, divergence_bound = check_run_arguments(
+        mode, controller, estimator, quantizer, T, dt, divergence_bound)
     if t_from is None:
         t_from = min(0.5, T / 2)
     try:

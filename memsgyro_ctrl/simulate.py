@@ -164,6 +164,18 @@ def _check_positive(name, value, allowed="a finite number > 0"):
     return x
 
 
+def check_run_arguments(mode, controller, estimator, quantizer, T, dt, divergence_bound):
+    """Validate what every run of the engines takes; returns ``(quantizer, T, dt, n_steps, bound)``."""
+    if mode not in MODES:
+        raise ValidationError("mode", mode, f"one of {list(MODES)}")
+    _check_structure(controller, estimator, quantizer)
+    T = _check_positive("T", T)
+    dt = _check_positive("dt", dt)
+    n_steps = _steps(T, dt)
+    bound = _check_positive("divergence_bound", divergence_bound)
+    return (None if quantizer == "none" else quantizer), T, dt, n_steps, bound
+
+
 def _steps(T: float, dt: float) -> int:
     n = round(T / dt)
     if n < 1 or abs(n * dt - T) > 1e-9 * max(T, 1.0):
@@ -235,17 +247,10 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
         raise ValidationError("cfg", type(cfg).__name__, "a memsgyro_ctrl.Config (e.g. mg.presets.paper())")
     if engine not in ENGINES:
         raise ValidationError("engine", engine, f"one of {list(ENGINES)}")
-    if mode not in MODES:
-        raise ValidationError("mode", mode, f"one of {list(MODES)}")
     if on_violation not in ("raise", "stop"):
         raise ValidationError("on_violation", on_violation, "'raise' or 'stop'")
-    _check_structure(controller, estimator, quantizer)
-    if quantizer == "none":
-        quantizer = None
-    T = _check_positive("T", T)
-    dt = _check_positive("dt", dt)
-    n_steps = _steps(T, dt)
-    divergence_bound = _check_positive("divergence_bound", divergence_bound)
+    quantizer, T, dt, n_steps, divergence_bound = check_run_arguments(
+        mode, controller, estimator, quantizer, T, dt, divergence_bound)
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
         raise ValidationError("stride", stride, "a whole number >= 1")
     if engine == "fast":
