@@ -11,17 +11,25 @@ The whole public API is re-exported here::
 """
 
 from . import blocks, kernels, metrics, presets, signals
+
+from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
 from .params import (
-    Config, DisturbanceParams, DSCParams, EstimatorParams, FunnelParams, LawParams, PhysicalGyro, PlantParams,
-    QuantizerParams, ReferenceParams, nondimensionalize,
+    Config,
+    DisturbanceParams,
+    DSCParams,
+    EstimatorParams,
+    FunnelParams,
+    LawParams,
+    PhysicalGyro,
+    PlantParams,
+    QuantizerParams,
+    ReferenceParams,
+    nondimensionalize,
 )
 from .simulate import SimulationResult, simulate
-
-# --- extensions: one import line per part of the toolbox (study, analysis, sweeps) ---
-from .batch import BatchResult, simulate_batch  # noqa: E402
-from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep  # noqa: E402
+from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep
 
 __version__ = "0.1.0"
 
@@ -42,11 +50,41 @@ def __getattr__(name):
 def __dir__():
     return sorted(list(globals()) + list(_LAZY_SUBPACKAGES))
 
+
 __all__ = [
-    "blocks", "kernels", "metrics", "presets", "signals", "plotting", "study", "analysis",
-    "simulate_batch", "BatchResult", "sweep", "SweepResult", "monte_carlo", "MonteCarloResult",
-    "build_closed_loop", "closed_loop_outputs", "initial_state", "simulate", "SimulationResult",
-    "Config", "PlantParams", "DisturbanceParams", "ReferenceParams", "FunnelParams", "QuantizerParams",
-    "EstimatorParams", "DSCParams", "LawParams", "PhysicalGyro", "nondimensionalize",
-    "ValidationError", "SimulationError", "FunnelViolation", "NonFiniteStateError", "DivergenceError",
+    "BatchResult",
+    "Config",
+    "DSCParams",
+    "DisturbanceParams",
+    "DivergenceError",
+    "EstimatorParams",
+    "FunnelParams",
+    "FunnelViolation",
+    "LawParams",
+    "MonteCarloResult",
+    "NonFiniteStateError",
+    "PhysicalGyro",
+    "PlantParams",
+    "QuantizerParams",
+    "ReferenceParams",
+    "SimulationError",
+    "SimulationResult",
+    "SweepResult",
+    "ValidationError",
+    "analysis",
+    "blocks",
+    "build_closed_loop",
+    "closed_loop_outputs",
+    "initial_state",
+    "kernels",
+    "metrics",
+    "monte_carlo",
+    "nondimensionalize",
+    "plotting",
+    "presets",
+    "signals",
+    "simulate",
+    "simulate_batch",
+    "study",
+    "sweep",
 ]
