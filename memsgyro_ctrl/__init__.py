@@ -11,7 +11,6 @@ The whole public API is re-exported here::
 """
 
 from . import blocks, kernels, metrics, presets, signals
-
 from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
