@@ -345,11 +345,13 @@ def comparison(runs: dict, t_transient: float = 0.1, t_steady: float | None = No
         axr.set_ylabel(f"$e_{{p{i + 1}}}$")
         axl.set_title(f"Transient, {AXIS_NAMES[i]}")
         axr.set_title(f"Steady state, {AXIS_NAMES[i]}")
-        axl.legend(loc="lower right")
-        axr.legend(loc="best")
-        axr.margins(y=0.25)
+        axr.margins(y=0.1)
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
+    # one legend for the four panels, below them: no curve is hidden behind a legend box
+    with _style():
+        handles, names = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="outside lower center", ncols=len(names))
     return _finish(fig, title)
 
 
