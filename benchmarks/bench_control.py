@@ -57,8 +57,22 @@ def main(argv=None) -> int:
         dev = float(abs(ref.e_p - f.e_p).max())
         print(f"   T = {h:g} s: control {ctrl:8.2f} s   fast {fast * 1e3:8.2f} ms   ratio control/fast {ctrl / fast:10.0f}"
               f"   (max |e_p difference| {dev:.2e}: RK4 at dt=1e-4 is not converged in the stiff transient)")
-    print("   engine='control' was timed on these horizons only, not on the full 1 s study; "
-          "no time is extrapolated to 1 s.")
+    print("   with the quantizer, engine='control' was timed on these horizons only, not on the full 1 s study; "
+          "no time is extrapolated to 1 s (the full study without the quantizer follows).")
+    # The full 1 s study on the same configuration without the quantizer: here python-control's
+    # LSODA gets through the stiff transient, so both engines run the whole study.
+    header("the full 1 s study without the quantizer: engine='control' (LSODA) vs the fast engine")
+    mg.simulate(cfg, T=0.01, dt=DT, quantizer=None)  # compile this structure
+    fast_noq, _ = best_of(lambda: mg.simulate(cfg, T=1.0, dt=DT, mode="continuous", quantizer=None), repeat=5)
+    t0 = time.perf_counter()
+    ref = mg.simulate(cfg, T=1.0, dt=DT, engine="control", quantizer=None, method="LSODA", rtol=1e-8, atol=1e-10)
+    ctrl_noq = time.perf_counter() - t0
+    fine = mg.simulate(cfg, T=1.0, dt=1e-6, quantizer=None, stride=100)
+    coarse = mg.simulate(cfg, T=1.0, dt=DT, quantizer=None)
+    print(f"   T = 1 s, no quantizer: control (LSODA, rtol 1e-8) {ctrl_noq:.2f} s   fast {fast_noq * 1e3:.2f} ms   "
+          f"ratio control/fast {ctrl_noq / fast_noq:.0f}")
+    print(f"   max |e_p| difference: control vs fast at dt = 1e-6 {abs(ref.e_p - fine.e_p).max():.1e}; "
+          f"control vs fast at dt = 1e-4 {abs(ref.e_p - coarse.e_p).max():.1e} (RK4 at 1e-4 in the transient)")
     if args.full_budget > 0:
         try:
             out = subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True,
