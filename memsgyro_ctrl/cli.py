@@ -26,10 +26,13 @@ def _add_simulate(sub) -> None:
     p.add_argument("--T", type=float, default=1.0, help="final time in s (default 1)")
     p.add_argument("--dt", type=float, default=1e-4, help="sample interval in s (default 1e-4)")
     p.add_argument("--engine", default="fast", choices=["fast", "control"])
-    p.add_argument("--mode", default="sampled", choices=["continuous", "sampled"])
+    p.add_argument("--mode", default=None, choices=["continuous", "sampled"],
+                   help="default: sampled with the fast engine, continuous with engine=control")
     p.add_argument("--controller", default="ppc", choices=["ppc", "backstepping"])
     p.add_argument("--estimator", default="mlp", choices=["mlp", "rbf"])
     p.add_argument("--quantizer", default="log", choices=["log", "uniform", "none"])
+    p.add_argument("--max-wall-time", type=float, default=300.0,
+                   help="engine=control: give up after this many seconds of wall time (default 300)")
     p.add_argument("--save", default=None, help="write the run as .npz to this path")
     p.add_argument("--force", action="store_true", help="replace an existing --save file")
     p.set_defaults(func=_run_simulate)
@@ -43,11 +46,16 @@ def _run_simulate(args) -> int:
     cfg = getattr(mg.presets, args.preset)()
     q = None if args.quantizer == "none" else args.quantizer
     try:
-        res = mg.simulate(cfg, T=args.T, dt=args.dt, engine=args.engine, mode=args.mode,
-                          controller=args.controller, estimator=args.estimator, quantizer=q)
+        extra = {"max_wall_time": args.max_wall_time} if args.engine == "control" else {}
+        mode = args.mode or ("continuous" if args.engine == "control" else "sampled")
+        res = mg.simulate(cfg, T=args.T, dt=args.dt, engine=args.engine, mode=mode,
+                          controller=args.controller, estimator=args.estimator, quantizer=q, **extra)
     except mg.SimulationError as exc:
         print(f"memsgyro simulate: {exc}", file=sys.stderr)
         return 1
+    except mg.ValidationError as exc:
+        print(f"memsgyro simulate: {exc}", file=sys.stderr)
+        return 2
     print(res)
     t_from = min(0.5, args.T / 2)
     for k, v in mg.metrics.summary(res, t_from=t_from).items():

@@ -188,7 +188,7 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
              controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", *,
              on_violation: str = "raise", divergence_bound: float = 1e9, stride: int = 1,
              method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-10, max_step: float | None = None,
-             params: dict | None = None) -> SimulationResult:
+             params: dict | None = None, max_wall_time: float | None = None) -> SimulationResult:
     """Simulate the closed loop.
 
     Parameters
@@ -220,6 +220,9 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
         ``max_step`` defaults to ``dt``.
     params : dict, optional
         ``engine="control"``: parameter overrides passed to ``input_output_response``.
+    max_wall_time : float, optional
+        ``engine="control"``: stop with a :class:`SimulationError` (saying how far the solver
+        got) when the run takes longer than this many seconds of wall time. Default: no limit.
 
     Returns
     -------
@@ -256,14 +259,18 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
     if engine == "fast":
         if params is not None:
             raise ValidationError("params", params, "None with engine='fast' (change cfg with cfg.replace instead)")
+        if max_wall_time is not None:
+            raise ValidationError("max_wall_time", max_wall_time, "None with engine='fast' (it always finishes)")
         return _simulate_fast(cfg, n_steps, dt, mode, controller, estimator, quantizer, on_violation,
                               divergence_bound, int(stride))
     if mode != "continuous":
         raise ValidationError("mode", mode, "'continuous' with engine='control' (the sampled mode is the fast engine's)")
     if stride != 1:
         raise ValidationError("stride", stride, "1 with engine='control'")
+    if max_wall_time is not None:
+        max_wall_time = _check_positive("max_wall_time", max_wall_time, "a number of seconds > 0, or None")
     return _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_violation, divergence_bound,
-                             method, rtol, atol, max_step, params)
+                             method, rtol, atol, max_step, params, max_wall_time)
 
 
 def _series(fn, t):
@@ -348,7 +355,7 @@ def _result_from_engine(cfg, t, X, S, controller, estimator, quantizer, engine, 
 
 
 def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_violation, bound, method, rtol, atol,
-                      max_step, params):
+                      max_step, params, max_wall_time=None):
     sys = build_closed_loop(cfg, controller, estimator, quantizer)
     x0 = initial_state(cfg, sys, controller, estimator)
     t = np.arange(n_steps + 1) * dt
@@ -358,8 +365,16 @@ def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_vio
     # iteration of the static signals cannot converge on NaN). Watch every right-hand side
     # evaluation so that the run stops with the time and the states instead.
     rhs = sys._rhs
+    deadline = math.inf if max_wall_time is None else _time.perf_counter() + max_wall_time
+    T_end = n_steps * dt
 
     def watched_rhs(tk, xk, uk):
+        if _time.perf_counter() > deadline:
+            raise SimulationError(
+                f"engine='control' stopped after max_wall_time = {max_wall_time:g} s of wall time, with the solver "
+                f"at t = {tk:.6g} s of T = {T_end:g} s {ctx}. The loop is stiff in its transient and, with a "
+                "quantizer, switches faster than an adaptive step can follow: try method='LSODA', quantizer=None, "
+                "a smooth start, or engine='fast'.", float(tk))
         try:
             dx = rhs(tk, xk, uk)
         except RuntimeError as exc:

@@ -39,3 +39,15 @@ def test_a_broken_subcommand_module_does_not_break_the_others(monkeypatch, capsy
     monkeypatch.setattr(cli, "SUBCOMMAND_MODULES", ("memsgyro_ctrl.no_such_part",) + cli.SUBCOMMAND_MODULES)
     assert cli.main(["simulate", "--T", "0.01"]) == 0
     assert "memsgyro_ctrl.no_such_part are unavailable" in capsys.readouterr().err
+
+
+def test_simulate_bad_arguments_exit_2_with_the_message(capsys):
+    assert main(["simulate", "--T", "0.10005"]) == 2
+    assert "T: must be a whole multiple of dt" in capsys.readouterr().err
+    assert main(["simulate", "--engine", "control", "--mode", "sampled", "--T", "0.001"]) == 2
+    assert "mode: must be 'continuous' with engine='control'" in capsys.readouterr().err
+
+
+def test_simulate_control_engine_smooth(capsys):
+    assert main(["simulate", "--engine", "control", "--quantizer", "none", "--T", "0.002"]) == 0
+    assert "engine=control" in capsys.readouterr().out

@@ -129,6 +129,14 @@ def test_nonfinite_is_reported_by_the_control_engine_not_as_algebraic_loop(overf
     assert 0 <= info.value.t < 0.01 and "engine='control'" in str(info.value)
 
 
+def test_control_engine_stops_at_its_wall_time_budget(paper):
+    with pytest.raises(mg.SimulationError) as info:
+        mg.simulate(paper, T=1.0, engine="control", max_wall_time=0.5)
+    msg = str(info.value)
+    assert "max_wall_time = 0.5 s" in msg and "engine='fast'" in msg
+    assert 0 <= info.value.t < 1.0
+
+
 BAD_CALLS = [
     ({"engine": "gpu"}, "engine"),
     ({"mode": "discrete"}, "mode"),
@@ -145,6 +153,8 @@ BAD_CALLS = [
     ({"divergence_bound": -1}, "divergence_bound"),
     ({"engine": "control", "mode": "sampled"}, "mode"),
     ({"engine": "fast", "params": {"k1": 1}}, "params"),
+    ({"engine": "fast", "max_wall_time": 10}, "max_wall_time"),
+    ({"engine": "control", "max_wall_time": -1}, "max_wall_time"),
 ]
 
 
