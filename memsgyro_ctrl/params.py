@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ValidationError
+from .kernels.quantizers import log_level, sector_bound
 
 __all__ = [
     "GAIN_MODES",
@@ -270,14 +271,14 @@ class QuantizerParams(_Group):
     @property
     def eta(self) -> tuple:
         """Sector bound ``eta = (1 - d)/(1 + d)`` of each axis (erratum E2)."""
-        return tuple((1 - d) / (1 + d) for d in self.level_ratio)
+        return tuple(float(sector_bound(d)) for d in self.level_ratio)
 
     @property
     def top_level(self) -> tuple:
         """``u_N = d^(1-N) u_min`` of each axis (``inf`` when unbounded)."""
         if self.levels is None:
             return (math.inf, math.inf)
-        return tuple(um * d ** (1 - self.levels) for um, d in zip(self.u_min, self.level_ratio))
+        return tuple(float(log_level(float(self.levels), um, d)) for um, d in zip(self.u_min, self.level_ratio))
 
 
 def default_centers(n: int) -> tuple:

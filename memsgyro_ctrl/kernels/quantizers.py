@@ -17,14 +17,19 @@ def sector_bound(level_ratio):
 
 
 @kernel
+def log_level(r, u_min, level_ratio):
+    """Level r of (5): ``u_r = d^(1-r) u_min`` (r = 1 is the smallest level ``u_min``)."""
+    return u_min * level_ratio ** (1.0 - r)
+
+
+@kernel
 def log_cell_lower(r, u_min, level_ratio):
     """Lower edge of cell ``r`` of (5), ``u_r/(1+eta)`` with ``u_r = d^(1-r) u_min``.
 
     The upper edge of cell r, ``u_r/(1-eta)``, is the lower edge of cell r+1 (one formula,
     so the cells tile the axis exactly in floating point).
     """
-    eta = sector_bound(level_ratio)
-    return u_min * level_ratio ** (1.0 - r) / (1.0 + eta)
+    return log_level(r, u_min, level_ratio) / (1.0 + sector_bound(level_ratio))
 
 
 @kernel
@@ -56,7 +61,7 @@ def log_quantize(u, u_min, level_ratio, levels):
     r = log_level_index(u, u_min, level_ratio, levels)
     if r == 0.0:
         return 0.0
-    q = u_min * level_ratio ** (1.0 - r)
+    q = log_level(r, u_min, level_ratio)
     return q if u > 0 else -q
 
 
