@@ -32,7 +32,7 @@ _CHILD = """
 import time, memsgyro_ctrl as mg
 cfg = mg.presets.paper()
 t0 = time.perf_counter()
-r = mg.simulate(cfg, T=1.0, dt=1e-4, engine="control", on_violation="stop")
+r = mg.simulate(cfg, T=1.0, dt=1e-4, engine="control", on_violation="stop", max_wall_time=float("inf"))
 print(time.perf_counter() - t0, r.n, r.completed)
 """
 
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     for h in [float(v) for v in args.horizons.split(",")]:
         fast, _ = best_of(lambda h=h: mg.simulate(cfg, T=h, dt=DT, mode="continuous"), repeat=7)
         t0 = time.perf_counter()
-        ref = mg.simulate(cfg, T=h, dt=DT, engine="control", on_violation="stop")
+        ref = mg.simulate(cfg, T=h, dt=DT, engine="control", on_violation="stop", max_wall_time=float("inf"))
         ctrl = time.perf_counter() - t0
         f = mg.simulate(cfg, T=h, dt=DT, mode="continuous")
         dev = float(abs(ref.e_p - f.e_p).max())

@@ -22,6 +22,8 @@ from .signals import vec
 __all__ = ["ENGINES", "MODES", "SimulationResult", "simulate"]
 
 ENGINES = ("fast", "control")
+#: Wall-time budget of ``engine="control"`` when none is given, in seconds.
+DEFAULT_MAX_WALL_TIME = 600.0
 MODES = ("continuous", "sampled")
 
 #: Per-axis signals of a result (each an (n, 2) array), in the order they are saved.
@@ -222,7 +224,8 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
         ``engine="control"``: parameter overrides passed to ``input_output_response``.
     max_wall_time : float, optional
         ``engine="control"``: stop with a :class:`SimulationError` (saying how far the solver
-        got) when the run takes longer than this many seconds of wall time. Default: no limit.
+        got) when the run takes longer than this many seconds of wall time. Default (None):
+        600 s; ``math.inf`` removes the limit.
 
     Returns
     -------
@@ -267,8 +270,10 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
         raise ValidationError("mode", mode, "'continuous' with engine='control' (the sampled mode is the fast engine's)")
     if stride != 1:
         raise ValidationError("stride", stride, "1 with engine='control'")
-    if max_wall_time is not None:
-        max_wall_time = _check_positive("max_wall_time", max_wall_time, "a number of seconds > 0, or None")
+    if max_wall_time is None:
+        max_wall_time = DEFAULT_MAX_WALL_TIME
+    elif not (isinstance(max_wall_time, (int, float, np.floating, np.integer)) and max_wall_time > 0):
+        raise ValidationError("max_wall_time", max_wall_time, "a number of seconds > 0 (math.inf: no limit), or None")
     return _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_violation, divergence_bound,
                              method, rtol, atol, max_step, params, max_wall_time)
 
