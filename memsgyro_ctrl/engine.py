@@ -369,7 +369,11 @@ NMET = len(METRICS)
 def _make_run_metrics(SC, SE, SQ):
     """The loop of :func:`run_metrics`. Structure codes ``SC, SE, SQ`` >= 0 are compile-time constants that
     replace the ``ctrl, est, quant`` arguments (the compiler then drops the other
-    structures' branches); -1 takes them from the arguments."""
+    structures' branches); -1 takes them from the arguments.
+
+    Its scratch arrays are allocated here as in :func:`_make_run_one`, on purpose: moving the
+    allocation into a shared helper that returns them as a tuple made this loop 25-35 % slower
+    (``benchmarks/bench_engine.py``: 1.17x of the baseline became 1.45-1.60x)."""
 
     @numba.njit(cache=True, nogil=True, error_model="numpy")
     def loop(p, centers, x0, ctrl, est, quant, mode, t0, dt, n_steps, t_from, bound, out):
