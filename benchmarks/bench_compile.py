@@ -1,12 +1,14 @@
-"""Compile time of the fast engine, cold (empty numba cache) and cached.
+"""Compile time of the compiled diagrams, cold (empty caches) and cached.
 
 Run: ``python benchmarks/bench_compile.py``
 
-Each measurement is a fresh Python subprocess with ``NUMBA_CACHE_DIR`` pointing at a new
-temporary directory (cold) or at the directory the cold run filled (cached). The child
-reports the time to import the toolbox and the time of the first call of ``simulate``
-(the 0.01 s paper run, PPC + MLP + log quantizer) and of ``simulate_batch(record="metrics")``,
-each minus the time of the same call once compiled, i.e. the compile (or cache load) time.
+Each measurement is a fresh Python subprocess with ``NUMBA_CACHE_DIR`` and
+``MEMSGYRO_CACHE_DIR`` (where the generated modules live) pointing at a new temporary directory
+(cold) or at the directory the cold run filled (cached). The child reports the time to import
+the toolbox and the time of the first call of ``simulate`` (the 0.01 s paper run, PPC + MLP +
+log quantizer), of ``simulate_batch(record="metrics")``, and of ``simulate`` on a new structure
+(the paper's loop with a user's dead-band quantizer block), each minus the time of the same call
+once compiled, i.e. the compile (or cache load) time.
 """
 
 from __future__ import annotations
@@ -32,14 +34,28 @@ def first_and_again(fn):
     return a - b
 sim = first_and_again(lambda: mg.simulate(cfg, T=0.01, dt=1e-4, mode="sampled"))
 bat = first_and_again(lambda: mg.simulate_batch([cfg, cfg], T=0.01, dt=1e-4, mode="sampled", record="metrics"))
-print(t_import, sim, bat)
+import numba
+@numba.njit(cache=True)
+def deadband(t, x, u, p, y):
+    for i in range(2):
+        y[i] = 0.0 if abs(u[i]) < p[i] else u[i]
+def user():
+    q = mg.kernel_block(deadband, inputs=["u[0]", "u[1]"], outputs=["u_q[0]", "u_q[1]"], params={"w": (0.5, 0.5)},
+                        name="quant")
+    mg.simulate(mg.build_closed_loop(cfg, quantizer=q), T=0.01, dt=1e-4, mode="sampled")
+usr = first_and_again(user)
+print(t_import, sim, bat, usr)
 """
 
 
 def _child(cache_dir):
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, check=True)
-    return [float(v) for v in out.stdout.split()[-3:]]
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir, MEMSGYRO_CACHE_DIR=cache_dir)
+    with tempfile.TemporaryDirectory() as work:
+        src = os.path.join(work, "child.py")  # a file, so that the user's kernel can be cached too
+        with open(src, "w") as fh:
+            fh.write(_CHILD)
+        out = subprocess.run([sys.executable, src], env=env, capture_output=True, text=True, check=True, cwd=work)
+    return [float(v) for v in out.stdout.split()[-4:]]
 
 
 def main() -> int:
@@ -47,9 +63,10 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         cold = _child(d)
         cached = [_child(d) for _ in range(2)][-1]
-    for label, (imp, sim, bat) in (("cold  ", cold), ("cached", cached)):
+    for label, (imp, sim, bat, usr) in (("cold  ", cold), ("cached", cached)):
         print(f"   {label}: import {imp:6.2f} s   first simulate() +{sim:6.2f} s   "
-              f"first simulate_batch(record='metrics') +{bat:6.2f} s   total {imp + sim + bat:6.2f} s")
+              f"first simulate_batch(record='metrics') +{bat:6.2f} s   a new structure (user block) +{usr:6.2f} s   "
+              f"total {imp + sim + bat + usr:6.2f} s")
     print(f"   cold / cached (total): {sum(cold) / sum(cached):.1f}x")
     return 0
 

@@ -1,4 +1,4 @@
-"""The fast engine against a plain hand-written numba kernel of the same loop.
+"""The compiled diagram against a plain hand-written numba kernel of the same loop.
 
 Run: ``python benchmarks/bench_engine.py``
 
@@ -8,10 +8,12 @@ logarithmic quantizer), with scalar locals for the state and only ``e_p`` record
 benchmark checks that it produces the same ``e_p`` as the toolbox, then times, on the 1 s
 study at dt = 1e-4 (10,000 steps):
 
-- ``engine.run_one`` (the compiled call behind ``simulate(engine="fast")``) recording every
-  signal, and recording only the end points (``stride = n_steps``);
-- ``engine.run_metrics`` (the in-loop metrics of ``simulate_batch(record="metrics")``);
+- ``run_one`` of the compiled diagram (the call behind ``simulate(engine="fast")``) recording
+  every signal, and recording only the end points (``stride = n_steps``);
+- ``run_metrics`` (the in-loop metrics of ``simulate_batch(record="metrics")``);
 - ``simulate()`` as a user calls it (packing, the compiled call, building the result);
+- the same loop with a user's block (``mg.kernel_block``) in place of the toolbox's quantizer:
+  the same arithmetic, so it should run at the same speed;
 
 each in both modes, and prints each time and its ratio to the baseline.
 """
@@ -21,6 +23,7 @@ from __future__ import annotations
 import os
 import sys
 
+import numba
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -29,51 +32,78 @@ from _baseline import baseline_run, constants
 from _common import best_of, header
 
 import memsgyro_ctrl as mg
-from memsgyro_ctrl import engine as E
+from memsgyro_ctrl.batch import _metric_signals
+from memsgyro_ctrl.kernels.quantizers import log_quantize
+from memsgyro_ctrl.signals import vec
+from memsgyro_ctrl.simulate import structure_diagram
 
 T, DT = 1.0, 1e-4
 TARGET = 1.5
 
 
-def _runs(mode, mode_name, cfg, c, C, x0, p, n, e_base, out_x, out_sig, info, met):
+@numba.njit
+def user_log_quantizer(t, x, u, p, y):
+    """The logarithmic quantizer (5) written as a user would: p = [u_min(2), level_ratio(2), levels]."""
+    for i in range(2):
+        y[i] = log_quantize(u[i], p[i], p[2 + i], p[4])
+
+
+def _compiled(cd, cfg):
+    P = cd.pack_config(cfg) if any(hasattr(b.record, "cfg") for b in cd.blocks) else cd.pack()
+    x0 = cd.x0(P, cfg=cfg)
+    return P, x0, cd.limits(P)
+
+
+def _runs(mode_name, cfg, c, C, x0b, n, e_base, cd, ucd):
     """The timed calls of one mode, by label."""
+    s = mode_name == "sampled"
+    P, x0, lim = _compiled(cd, cfg)
+    Pu, x0u, limu = _compiled(ucd, cfg)
+    ox, oy, info = np.zeros((n + 2, cd.nx)), np.zeros((n + 2, cd.ny)), np.zeros(6)
+    ue = np.zeros(0)
+    tr, acc, pk = _metric_signals(cd)
+    met = np.zeros(6 + tr.size + 2 * acc.size + lim[0].size + pk.size)
+    m = cd.module
     return {
-        "baseline (hand-written)": lambda: baseline_run(c, C, x0, DT, n, mode == 1, e_base),
-        "engine.run_one, every signal": lambda: E.run_one(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 1, 1e9, out_x,
-                                                           out_sig, info),
-        "engine.run_one, end points only": lambda: E.run_one(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, n, 1e9, out_x,
-                                                              out_sig, info),
-        "engine.run_metrics (in-loop metrics)": lambda: E.run_metrics(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 0.5,
-                                                                      1e9, met),
+        "baseline (hand-written)": lambda: baseline_run(c, C, x0b, DT, n, s, e_base),
+        "run_one, every signal": lambda: m.run_one(x0, P, ue, 0.0, DT, n, 1, 1e9, s, *lim, ox, oy, info),
+        "run_one, end points only": lambda: m.run_one(x0, P, ue, 0.0, DT, n, n, 1e9, s, *lim, ox, oy, info),
+        "run_metrics (in-loop metrics)": lambda: m.run_metrics(x0, P, ue, 0.0, DT, n, 0.5, 1e9, s, *lim, tr, acc, pk,
+                                                               met),
+        "run_one, a user's quantizer block": lambda: ucd.module.run_one(x0u, Pu, ue, 0.0, DT, n, 1, 1e9, s, *limu,
+                                                                       ox, oy, info),
         "mg.simulate(engine='fast')": lambda: mg.simulate(cfg, T=T, dt=DT, mode=mode_name),
     }
 
 
 def main(repeat: int = 15) -> int:
-    header("fast engine vs a hand-written numba kernel (PPC + MLP + log quantizer, paper preset, T = 1 s, dt = 1e-4)")
+    header("compiled diagram vs a hand-written numba kernel (PPC + MLP + log quantizer, paper preset, T = 1 s, "
+           "dt = 1e-4)")
     cfg = mg.presets.paper()
     n = round(T / DT)
     c, C = constants(cfg), np.asarray(cfg.estimator.centers, float)
-    x0 = E.initial_state(cfg, "ppc", "mlp")
-    p = E.pack_params(cfg)
+    cd = structure_diagram(cfg)
+    q = cfg.quantizer
+    uq = mg.kernel_block(user_log_quantizer, inputs=vec("u"), outputs=vec("u_q"), name="quant",
+                         params={"u_min": q.u_min, "level_ratio": q.level_ratio, "levels": float(q.levels)})
+    ucd = mg.compile(mg.build_closed_loop(cfg, quantizer=uq))
+    x0b = cd.x0(cd.pack_config(cfg), cfg=cfg)
     e_base = np.zeros((n + 1, 2))
-    out_x = np.zeros((n + 1, x0.size))
-    out_sig = np.zeros((n + 1, E.NSIG, 2))
-    info = np.zeros(6)
-    met = np.zeros(E.NMET)
     worst = 0.0
-    for mode_name, mode in (("continuous", 0), ("sampled", 1)):
+    for mode_name in ("continuous", "sampled"):
         # same results first (this also compiles everything)
-        m = baseline_run(c, C, x0, DT, n, mode == 1, e_base)
-        E.run_one(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 1, 1e9, out_x, out_sig, info)
+        m = baseline_run(c, C, x0b, DT, n, mode_name == "sampled", e_base)
         res = mg.simulate(cfg, T=T, dt=DT, mode=mode_name)
-        E.run_metrics(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 0.5, 1e9, met)
-        assert m == n + 1 and int(info[5]) == n + 1, "a run stopped early"
-        diff = float(np.abs(out_sig[:, E.S_EP, :] - e_base).max())
-        assert diff == 0.0 and np.array_equal(res.e_p, e_base), f"e_p differs from the baseline by {diff:g}"
-        print(f"\n-- mode {mode_name}: e_p of the toolbox and of the baseline are identical "
-              f"(max |difference| = {diff:g} over {n + 1} samples x 2 axes)")
-        runs = _runs(mode, mode_name, cfg, c, C, x0, p, n, e_base, out_x, out_sig, info, met)
+        ures = mg.simulate(ucd, T=T, dt=DT, mode=mode_name)
+        assert m == n + 1 and res.n == n + 1, "a run stopped early"
+        diff = float(np.abs(res.e_p - e_base).max())
+        assert diff == 0.0, f"e_p differs from the baseline by {diff:g}"
+        assert np.array_equal(ures.e_p, res.e_p), "the user's quantizer block gives other numbers"
+        print(f"\n-- mode {mode_name}: e_p of the toolbox, of the loop with the user's block and of the baseline are "
+              f"identical (max |difference| = {diff:g} over {n + 1} samples x 2 axes)")
+        runs = _runs(mode_name, cfg, c, C, x0b, n, e_base, cd, ucd)
+        for fn in runs.values():
+            fn()
         # interleave the rounds so that a change of load on the machine hits all alike
         times = {k: [] for k in runs}
         for _ in range(repeat):
@@ -83,7 +113,7 @@ def main(repeat: int = 15) -> int:
         for k, ts in times.items():
             best, med = min(ts), float(np.median(ts))
             ratio = best / base
-            if k.startswith("engine.run_one, every"):
+            if k.startswith("run_one, every"):
                 worst = max(worst, ratio)
             print(f"   {k:40s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  ratio to baseline {ratio:5.2f}")
     ok = worst <= TARGET

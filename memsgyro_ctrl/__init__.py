@@ -1,5 +1,5 @@
 """memsgyro_ctrl: MLP-based neural prescribed-performance control of a MEMS gyroscope with a
-logarithmic quantizer, as python-control blocks with a compiled engine.
+logarithmic quantizer, as python-control blocks compiled into one engine.
 
 The whole public API is re-exported here::
 
@@ -13,6 +13,7 @@ The whole public API is re-exported here::
 from . import blocks, kernels, metrics, presets, signals
 from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
+from .compiler import CompiledDiagram, compile
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
 from .params import (
     Config,
@@ -27,7 +28,9 @@ from .params import (
     ReferenceParams,
     nondimensionalize,
 )
-from .simulate import SimulationResult, simulate
+from .kernel_block import KernelBlock, kernel_block
+from .result import SimulationResult
+from .simulate import simulate
 from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep
 
 __version__ = "0.1.0"
@@ -52,6 +55,7 @@ def __dir__():
 
 __all__ = [
     "BatchResult",
+    "CompiledDiagram",
     "Config",
     "DSCParams",
     "DisturbanceParams",
@@ -59,6 +63,7 @@ __all__ = [
     "EstimatorParams",
     "FunnelParams",
     "FunnelViolation",
+    "KernelBlock",
     "LawParams",
     "MonteCarloResult",
     "NonFiniteStateError",
@@ -74,7 +79,9 @@ __all__ = [
     "blocks",
     "build_closed_loop",
     "closed_loop_outputs",
+    "compile",
     "initial_state",
+    "kernel_block",
     "kernels",
     "metrics",
     "monte_carlo",

@@ -3,14 +3,14 @@
 A batch is a list of configurations that share the loop's structure (controller,
 estimator, quantizer, mode, and the number of estimator nodes) but may differ in every
 parameter and initial state. :func:`simulate_batch` packs them into one parameter matrix
-and runs them in one call of the engine (:func:`memsgyro_ctrl.engine.run_batch` or
-:func:`memsgyro_ctrl.engine.run_batch_metrics`), the scenarios spread over threads.
+and runs them in one call of the structure's compiled diagram (:func:`memsgyro_ctrl.compile`:
+its ``run_batch`` or ``run_batch_metrics``), the scenarios spread over threads.
 
 Two ways to record:
 
 - ``record="full"``: every signal of every scenario, as one
   :class:`~memsgyro_ctrl.SimulationResult` each, identical to what :func:`simulate` returns
-  for that configuration (``B x T/dt`` samples of 44 values: fine for tens of scenarios);
+  for that configuration (``B x T/dt`` samples of every state and signal: fine for tens of scenarios);
 - ``record="metrics"``: only the figures of merit, accumulated inside the compiled loop
   (transmissions, steady std and max of ``e_p``, funnel margin, peak ``|u|``, status): a few
   numbers a scenario, so that B = 1000 needs kilobytes, not gigabytes.
@@ -28,25 +28,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import engine as _eng
 from . import metrics as _metrics
 from .errors import ValidationError
 from .params import Config
-from .simulate import _raise_or_stop, _result_from_engine, _state_name, check_run_arguments
+from .simulate import (
+    _raise_or_stop,
+    check_run_arguments,
+    describe_failure,
+    make_result,
+    record_steps,
+    structure_diagram,
+    _discretisation,
+)
+from .closed_loop import structure_label
 
 __all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_row", "simulate_batch"]
 
 RECORDS = ("full", "metrics")
 
 #: Engine status codes by name, as they appear in the ``status`` column.
-STATUS_NAMES = {_eng.STATUS_OK: "ok", _eng.STATUS_FUNNEL: "funnel", _eng.STATUS_NONFINITE: "nonfinite",
-                _eng.STATUS_DIVERGED: "diverged"}
+STATUS_NAMES = {0: "ok", 1: "funnel", 2: "nonfinite", 3: "diverged"}
 
 #: Columns of the metrics table, in order (``_1`` drive axis, ``_2`` sense axis).
 METRIC_COLUMNS = (
     "status", "t_violation", "violation_axis", "violation_where", "violation_value",
     "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
-    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2", "steady_points", "guarded_evaluations",
+    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2", "steady_points",
 )
 
 #: Full records above this many bytes are refused (use ``record="metrics"``).
@@ -123,40 +130,62 @@ def _as_configs(cfgs) -> list:
     return out
 
 
-def pack_batch(cfgs, controller: str, estimator: str):
-    """The engine's arrays of a batch: ``P`` (B x NPAR), ``C`` (B x n x 2), ``X0`` (B x nx)."""
-    P = np.stack([_eng.pack_params(c) for c in cfgs])
-    C = np.stack([np.asarray(c.estimator.centers, float) for c in cfgs])
-    X0 = np.stack([_eng.initial_state(c, controller, estimator) for c in cfgs])
-    return np.ascontiguousarray(P), np.ascontiguousarray(C), np.ascontiguousarray(X0)
+def pack_batch(cd, cfgs):
+    """The engine's arrays of a batch: ``P`` (B x np), ``X0`` (B x nx), the limits ``lo, hi`` (B x nl)."""
+    P = np.ascontiguousarray(np.stack([cd.pack_config(c) for c in cfgs]))
+    X0 = np.ascontiguousarray(np.stack([cd.x0(P[b], cfg=c) for b, c in enumerate(cfgs)]))
+    lims = [cd.limits(P[b]) for b in range(len(cfgs))]
+    idx, on = lims[0][0], lims[0][3]
+    lo = np.ascontiguousarray(np.stack([lm[1] for lm in lims]).reshape(len(cfgs), -1))
+    hi = np.ascontiguousarray(np.stack([lm[2] for lm in lims]).reshape(len(cfgs), -1))
+    return P, X0, (idx, lo, hi, on)
 
 
-def _where_name(status: int, where: int, estimator: str, cfg: Config) -> str:
-    if status == _eng.STATUS_OK:
-        return ""
-    if status == _eng.STATUS_FUNNEL:
-        return f"zeta[{int(where)}]"
-    ne = 1 if estimator == "mlp" else cfg.estimator.n_nodes
-    return _state_name(int(where), estimator, ne)
+def _metric_signals(cd):
+    """Signal indices of the in-loop figures: transmissions of the held (else ``u_q``) signals,
+    accuracy of ``e_p``, peak of ``u``; absent signals give NaN columns."""
+    def fam(base):
+        names = [f"{base}[{i}]" for i in range(2)]
+        return [cd.signal_names.index(n) for n in names if n in cd.signal_names]
+    trans = [cd.signal_names.index(h) for h in cd.hold] if cd.hold else fam("u_q")
+    return (np.array(trans, np.int64), np.array(fam("e_p"), np.int64), np.array(fam("u"), np.int64))
 
 
-def metrics_row(out: np.ndarray, dt: float, estimator: str, cfg: Config) -> dict:
-    """One row of the metrics table from the engine's metrics vector ``out`` (``engine.METRICS``)."""
-    E = _eng
-    status = int(out[E.M_STATUS])
-    failed = status != E.STATUS_OK
+def metrics_row(out: np.ndarray, dt: float, cd, lim, sizes) -> dict:
+    """One row of the metrics table from the engine's metrics vector ``out`` (``compiler/_loops.py``)."""
+    nt, na, nm, npk = sizes
+    status = int(out[0])
+    failed = status != 0
+    axis, where = 0, ""
+    if failed:
+        kind, where, ax, _ = describe_failure(cd, status, int(out[2]), out[3], lim)
+        axis = ax + 1 if ax is not None else 0
+
+    def pair(vals, n):
+        v = list(vals[:n]) + [math.nan] * (2 - min(n, 2))
+        return v[0], v[1]
+
+    o = 6
+    tr = pair(out[o:o + nt], nt)
+    o += nt
+    std = pair(out[o:o + na], na)
+    mx = pair(out[o + na:o + 2 * na], na)
+    o += 2 * na
+    mg = pair(out[o:o + nm], nm)
+    o += nm
+    pk = pair(out[o:o + npk], npk)
     return {
         "status": STATUS_NAMES[status],
-        "t_violation": float(out[E.M_STEP]) * dt if failed else math.nan,
-        "violation_axis": int(out[E.M_WHERE]) + 1 if status == E.STATUS_FUNNEL else 0,
-        "violation_where": _where_name(status, int(out[E.M_WHERE]), estimator, cfg),
-        "violation_value": float(out[E.M_VALUE]) if failed else math.nan,
-        "transmissions_1": int(out[E.M_TRANS]), "transmissions_2": int(out[E.M_TRANS + 1]),
-        "steady_std_1": float(out[E.M_STD]), "steady_std_2": float(out[E.M_STD + 1]),
-        "steady_max_1": float(out[E.M_MAX]), "steady_max_2": float(out[E.M_MAX + 1]),
-        "funnel_margin_1": float(out[E.M_MARGIN]), "funnel_margin_2": float(out[E.M_MARGIN + 1]),
-        "peak_u_1": float(out[E.M_PEAKU]), "peak_u_2": float(out[E.M_PEAKU + 1]),
-        "steady_points": int(out[E.M_NSTEADY]), "guarded_evaluations": int(out[E.M_GUARDED]),
+        "t_violation": float(out[1]) * dt if failed else math.nan,
+        "violation_axis": axis if status == 1 else 0,
+        "violation_where": where,
+        "violation_value": float(out[3]) if failed else math.nan,
+        "transmissions_1": int(tr[0]) if nt else -1, "transmissions_2": int(tr[1]) if nt > 1 else -1,
+        "steady_std_1": float(std[0]), "steady_std_2": float(std[1]),
+        "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
+        "funnel_margin_1": float(mg[0]), "funnel_margin_2": float(mg[1]),
+        "peak_u_1": float(pk[0]), "peak_u_2": float(pk[1]),
+        "steady_points": int(out[5]),
     }
 
 
@@ -185,7 +214,7 @@ def _row_from_result(res, t_from: float) -> dict:
         "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
         "funnel_margin_1": float(fm[0]), "funnel_margin_2": float(fm[1]),
         "peak_u_1": float(pu[0]), "peak_u_2": float(pu[1]),
-        "steady_points": n_steady, "guarded_evaluations": int(res.info.get("guarded_stage_evaluations", 0)),
+        "steady_points": n_steady,
     }
 
 
@@ -261,62 +290,67 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuo
         raise ValidationError("parallel", parallel, "True or False")
 
     B = len(cfgs)
-    P, C, X0 = pack_batch(cfgs, controller, estimator)
-    codes = (_eng.CONTROLLERS[controller], _eng.ESTIMATORS[estimator], _eng.QUANTIZERS[quantizer], _eng.MODES[mode])
-    info = {"B": B, "n_steps": n_steps, "dt": dt, "T": T, "mode": mode, "controller": controller,
-            "estimator": estimator, "quantizer": quantizer, "record": record, "t_from": t_from,
-            "parallel": bool(parallel)}
+    cd = structure_diagram(cfgs[0], controller, estimator, quantizer)
+    P, X0, lim = pack_batch(cd, cfgs)
+    idx, lo, hi, on = lim
+    sampled = mode == "sampled"
+    uext = np.zeros(cd.ninputs)
+    c, e, q = structure_label(controller, estimator, quantizer)
+    info = {"B": B, "n_steps": n_steps, "dt": dt, "T": T, "mode": mode, "controller": c,
+            "estimator": e, "quantizer": q, "record": record, "t_from": t_from,
+            "parallel": bool(parallel), "structure_key": cd.key}
+    mod = cd.module
     t0 = _time.perf_counter()
     if record == "metrics":
-        out = np.zeros((B, _eng.NMET))
+        trans, acc, peak = _metric_signals(cd)
+        sizes = (trans.size, acc.size, idx.size, peak.size)
+        out = np.zeros((B, 6 + sizes[0] + 2 * sizes[1] + sizes[2] + sizes[3]))
         if parallel and B > 1:  # one scenario: no threads to start
-            _eng.run_batch_metrics(P, C, X0, *codes, 0.0, dt, n_steps, t_from, divergence_bound, out)
+            mod.run_batch_metrics(X0, P, uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled, idx, lo, hi, on,
+                                  trans, acc, peak, out)
         else:
             for b in range(B):
-                _eng.run_metrics(P[b], C[b], X0[b], *codes, 0.0, dt, n_steps, t_from, divergence_bound, out[b])
+                mod.run_metrics(X0[b], P[b], uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled, idx, lo[b],
+                                hi[b], on, trans, acc, peak, out[b])
         info["wall_time_s"] = _time.perf_counter() - t0
-        rows = [metrics_row(out[b], dt, estimator, cfgs[b]) for b in range(B)]
+        rows = [metrics_row(out[b], dt, cd, (idx, lo[b], hi[b], on), sizes) for b in range(B)]
         return BatchResult(metrics=_table(rows), results=None, configs=cfgs, info=info)
 
-    m = _eng.record_length(n_steps, stride)
-    nx = X0.shape[1]
-    need = B * m * (nx + 2 * _eng.NSIG) * 8
+    m = len(record_steps(n_steps, stride))
+    need = B * (m + 1) * (cd.nx + cd.ny) * 8
     if need > FULL_RECORD_LIMIT_BYTES:
         raise ValidationError(
             "record", record, f"'metrics' for this batch: a full record of B = {B} scenarios of {m} samples "
             f"needs {need / 1024**3:.1f} GiB (the limit is {FULL_RECORD_LIMIT_BYTES / 1024**3:.0f} GiB)",
             hint="Pass record='metrics' (figures of merit computed in the loop) or a larger stride.",
         )
-    out_x = np.zeros((B, m, nx))
-    out_sig = np.zeros((B, m, _eng.NSIG, 2))
+    out_x = np.zeros((B, m + 1, cd.nx))
+    out_y = np.zeros((B, m + 1, cd.ny))
     out_info = np.zeros((B, 6))
     if parallel and B > 1:
-        _eng.run_batch(P, C, X0, *codes, 0.0, dt, n_steps, int(stride), divergence_bound, out_x, out_sig, out_info)
+        mod.run_batch(X0, P, uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo, hi, on,
+                      out_x, out_y, out_info)
     else:
         for b in range(B):
-            _eng.run_one(P[b], C[b], X0[b], *codes, 0.0, dt, n_steps, int(stride), divergence_bound, out_x[b],
-                         out_sig[b], out_info[b])
+            mod.run_one(X0[b], P[b], uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo[b], hi[b],
+                        on, out_x[b], out_y[b], out_info[b])
     wall = _time.perf_counter() - t0
     info["wall_time_s"] = wall
-    idx = np.arange(0, n_steps + 1, stride)
-    if idx[-1] != n_steps:
-        idx = np.append(idx, n_steps)
     results, rows = [], []
-    disc = (f"{'RK4, quantizer at every stage' if mode == 'continuous' else 'zero-order hold of Q(u), RK4 within each sample'}"
-            f", dt={dt:g}")
+    disc = _discretisation(mode, dt, cd.hold)
     for b, cfg in enumerate(cfgs):
-        rec = int(out_info[b, 5])
-        res = _result_from_engine(cfg, idx[:rec] * dt, out_x[b, :rec], out_sig[b, :rec], controller, estimator,
-                                  quantizer, "fast", mode, dt)
-        res.info.update({"wall_time_s": wall / B, "guarded_stage_evaluations": int(out_info[b, 4]),
-                         "divergence_bound": divergence_bound, "discretisation": disc, "batch_index": b})
-        status = int(out_info[b, 0])
-        if status != _eng.STATUS_OK:
-            kind = STATUS_NAMES[status]
-            where = int(out_info[b, 2]) if kind == "funnel" else _state_name(
-                int(out_info[b, 2]), estimator, 1 if estimator == "mlp" else cfg.estimator.n_nodes)
-            res = _raise_or_stop(res, kind, rec - 1, where, out_info[b, 3], "stop", cfg,
-                                 ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, batch scenario {b})")
+        status, k_fail, rec = int(out_info[b, 0]), int(out_info[b, 1]), int(out_info[b, 5])
+        steps = record_steps(n_steps, int(stride), k_fail if status else None)
+        res = make_result(cd, steps * dt, out_x[b, :rec].copy(), out_y[b, :rec].copy(), cfg, (c, e, q), "fast", mode,
+                          dt)
+        res.info.update({"wall_time_s": wall / B, "divergence_bound": divergence_bound, "discretisation": disc,
+                         "batch_index": b, "structure_key": cd.key})
+        if status != 0:
+            kind, where, axis, bounds = describe_failure(cd, status, int(out_info[b, 2]), out_info[b, 3],
+                                                         (idx, lo[b], hi[b], on))
+            res = _raise_or_stop(res, kind, rec - 1, where, out_info[b, 3], "stop",
+                                 ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, batch scenario {b})",
+                                 axis=axis, bounds=bounds, bound=divergence_bound)
         results.append(res)
         rows.append(_row_from_result(res, t_from))
     return BatchResult(metrics=_table(rows), results=results, configs=cfgs, info=info)

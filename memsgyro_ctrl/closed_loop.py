@@ -7,8 +7,8 @@ import numpy as np
 
 from . import blocks
 from .blocks._common import check_choice
-from .engine import initial_state as _engine_initial_state
 from .errors import ValidationError
+from .kernel_block import KernelBlock
 from .params import Config
 from .signals import (
     ABAR,
@@ -25,6 +25,7 @@ from .signals import (
     X_PD_DDOT,
     X_PD_DOT,
     X_V,
+    XI,
     ZETA,
     F,
     U,
@@ -40,25 +41,39 @@ ESTIMATORS = ("mlp", "rbf")
 QUANTIZERS = ("log", "uniform", None)
 
 
+def _is_block(v) -> bool:
+    return isinstance(v, ct.NonlinearIOSystem)
+
+
 def _check_structure(controller, estimator, quantizer) -> None:
-    check_choice("controller", controller, CONTROLLERS)
-    check_choice("estimator", estimator, ESTIMATORS)
+    if not _is_block(controller):
+        check_choice("controller", controller, CONTROLLERS)
+    if not _is_block(estimator):
+        check_choice("estimator", estimator, ESTIMATORS)
     if quantizer == "none":
         quantizer = None
-    check_choice("quantizer", quantizer, QUANTIZERS)
+    if not _is_block(quantizer):
+        check_choice("quantizer", quantizer, QUANTIZERS)
+
+
+def structure_label(controller, estimator, quantizer) -> tuple:
+    """``(controller, estimator, quantizer)`` as names: a block given in place of a name is named by its name."""
+    def lab(v):
+        return v.name if _is_block(v) else v
+    return lab(controller), lab(estimator), lab(quantizer)
 
 
 def closed_loop_outputs(controller: str) -> list[str]:
-    """The output signals of :func:`build_closed_loop` (per-axis names)."""
-    names = [X_P, X_V, F, X_PD, X_PD_DOT, X_PD_DDOT, E_P, ALPHA, E_V, F_HAT, U, U_Q]
+    """The output signals of :func:`build_closed_loop` with a built-in controller (per-axis names)."""
+    names = [X_P, X_V, F, XI, X_PD, X_PD_DOT, X_PD_DDOT, E_P, ALPHA, E_V, F_HAT, U, U_Q, RHO, ZETA]
     if controller == "ppc":
-        names += [RHO, ZETA, Z, ABAR, ABAR_DOT, V]
+        names += [Z, ABAR, ABAR_DOT, V]
     else:
         names += [ALPHA_DOT]
     return [s for n in names for s in vec(n)]
 
 
-def build_closed_loop(cfg: Config, controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log",
+def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer="log",
                       name: str | None = None) -> ct.InterconnectedSystem:
     """The paper's closed loop, or one of its comparison loops, as an ``InterconnectedSystem``.
 
@@ -66,20 +81,22 @@ def build_closed_loop(cfg: Config, controller: str = "ppc", estimator: str = "ml
     ----------
     cfg : Config
         Parameters (e.g. ``presets.paper()``).
-    controller : {"ppc", "backstepping"}
+    controller : {"ppc", "backstepping"} or block
         ``"ppc"``: funnel + DSC + quantized law (45), the proposed scheme. ``"backstepping"``:
-        the baseline [7] with the same gains, no funnel, no filter.
-    estimator : {"mlp", "rbf"}
-        MLP (21)-(23), one adapted number per axis, or the RBFNN of (19), n per axis.
-    quantizer : {"log", "uniform", None}
-        Logarithmic (5), uniform, or none (the loop free of the LQ).
+        the baseline [7] with the same gains, no funnel, no filter (a funnel monitor measures the
+        funnel beside it). A block in its place replaces the law (``blocks.ppc_law``'s signals).
+    estimator : {"mlp", "rbf"} or block
+        MLP (21)-(23), one adapted number per axis, or the RBFNN of (19), n per axis; or a block
+        with the estimator's signals (inputs ``x_p, x_v, e_v``, output ``F_hat``).
+    quantizer : {"log", "uniform", None} or block
+        Logarithmic (5), uniform, or none (the loop free of the LQ); or a block from ``u`` to ``u_q``.
     name : str, optional
 
     Returns
     -------
     control.InterconnectedSystem
-        No external inputs; outputs :func:`closed_loop_outputs`. Its initial state is
-        :func:`initial_state`.
+        No external inputs; outputs every signal of the blocks (:func:`closed_loop_outputs` for
+        the built-in ones). Its initial state is :func:`initial_state`.
 
     Notes
     -----
@@ -116,29 +133,60 @@ def build_closed_loop(cfg: Config, controller: str = "ppc", estimator: str = "ml
         quantizer = None
     gyro = blocks.gyroscope(cfg)
     ref = blocks.reference(cfg)
-    est = blocks.mlp_estimator(cfg) if estimator == "mlp" else blocks.rbf_estimator(cfg)
-    quant = {"log": blocks.log_quantizer, "uniform": blocks.uniform_quantizer, None: blocks.no_quantizer}[quantizer](cfg)
-    if controller == "ppc":
-        syslist = [gyro, ref, blocks.ppc(cfg), blocks.dsc_filter(cfg), est, blocks.ppc_law(cfg), quant]
+    if _is_block(estimator):
+        est = estimator
     else:
-        syslist = [gyro, ref, est, blocks.backstepping(cfg), quant]
-    outs = closed_loop_outputs(controller)
-    sysname = name or f"{controller}_{estimator}_{quantizer or 'noq'}"
+        est = blocks.mlp_estimator(cfg) if estimator == "mlp" else blocks.rbf_estimator(cfg)
+    if _is_block(quantizer):
+        quant = quantizer
+    else:
+        quant = {"log": blocks.log_quantizer, "uniform": blocks.uniform_quantizer,
+                 None: blocks.no_quantizer}[quantizer](cfg)
+    if controller == "backstepping":
+        syslist = [gyro, ref, est, blocks.backstepping(cfg), quant, blocks.funnel_monitor(cfg)]
+    else:
+        law = controller if _is_block(controller) else blocks.ppc_law(cfg)
+        syslist = [gyro, ref, blocks.ppc(cfg), blocks.dsc_filter(cfg), est, law, quant]
+    names = {}
+    for b in syslist:
+        if b.name in names:
+            raise ValidationError(f"block '{b.name}'", b.name, "a name no other block of the loop has",
+                                  hint="Give the block another name= (the toolbox's blocks are named "
+                                       "gyro, ref, ppc, dsc, est, law, quant and funnel).")
+        names[b.name] = b
+    outs = []
+    for b in syslist:
+        outs += [s for s in b.output_labels if s not in outs]
+    c, e, q = structure_label(controller, estimator, quantizer)
+    sysname = name or f"{c}_{e}_{q or 'noq'}"
     # connections=None: every input is connected to the output of the same name.
     return ct.interconnect(syslist, inplist=[], outlist=outs, outputs=outs, name=sysname)
 
 
-def initial_state(cfg: Config, sys: ct.InterconnectedSystem, controller: str = "ppc", estimator: str = "mlp") -> np.ndarray:
-    """Initial state vector of ``sys`` in its own state order.
+def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 0.0, params: dict | None = None) -> np.ndarray:
+    """Initial state vector of ``sys`` in its own state order, from its blocks.
 
-    ``x_p(0), x_v(0)`` from the plant parameters, ``abar(0) = alpha(0)`` (27), weights zero.
+    Each block's ``x0`` (of ``cfg`` for the toolbox's blocks when ``cfg`` is given: ``x_p(0),
+    x_v(0)`` from the plant parameters, weights zero), then each block's ``init`` kernel at ``t0``
+    (``abar(0) = alpha(0)``, (27)) with the diagram's parameters updated by ``params``. Blocks
+    without kernels start at zero. States are found by the blocks, never by their names, so renaming
+    a block changes nothing.
     """
-    x_eng = _engine_initial_state(cfg, controller, estimator)
-    by_name = {"gyro_x_p[0]": x_eng[0], "gyro_x_p[1]": x_eng[1], "gyro_x_v[0]": x_eng[2], "gyro_x_v[1]": x_eng[3]}
-    if controller == "ppc":
-        by_name |= {"dsc_abar[0]": x_eng[4], "dsc_abar[1]": x_eng[5]}
-    x0 = np.zeros(sys.nstates)
-    for k, label in enumerate(sys.state_labels):
-        if label in by_name:
-            x0[k] = by_name[label]
-    return x0
+    parts = []
+    for b in sys.syslist:
+        if isinstance(b, KernelBlock):
+            parts.append(b.x0_of(cfg) if cfg is not None and getattr(b, "x0_of", None) else b.x0_default)
+        else:
+            parts.append(np.zeros(b.nstates))
+    x = np.concatenate(parts) if parts else np.zeros(0)
+    if not any(isinstance(b, KernelBlock) and b.init_kernel is not None for b in sys.syslist):
+        return x
+    sys._update_params(params or {})
+    ulist, _ = sys._compute_static_io(t0, x, np.zeros(sys.ninputs))
+    for bi, b in enumerate(sys.syslist):
+        if isinstance(b, KernelBlock) and b.init_kernel is not None:
+            u = np.ascontiguousarray(ulist[sys.input_offset[bi]:sys.input_offset[bi] + b.ninputs])
+            xs = np.ascontiguousarray(x[sys.state_offset[bi]:sys.state_offset[bi] + b.nstates]).copy()
+            b.init_kernel(float(t0), u, b.record.pack(b._current_params), xs)
+            x[sys.state_offset[bi]:sys.state_offset[bi] + b.nstates] = xs
+    return x

@@ -28,6 +28,7 @@ ALPHA_DOT = "alpha_dot"  # analytic alpha' of the backstepping baseline
 E_V = "e_v"  # velocity error x_v - abar
 V = "v"  # auxiliary control (43)
 F_HAT = "F_hat"  # estimate of F, (22) or (10)
+H_SQ = "h_sq"  # ||h(x)||^2 of the basis (11), an output of the MLP estimator
 U = "u"  # control (45), before the quantizer
 U_Q = "u_q"  # quantized control Q(u), (5)
 
@@ -50,6 +51,7 @@ SIGNAL_DOC = {
     E_V: "velocity error e_v = x_v - abar",
     V: "auxiliary control v (43)",
     F_HAT: "estimate F_hat of F, (22) or (10)",
+    H_SQ: "||h(x)||^2 of the Gaussian basis (11)",
     U: "control u (45)",
     U_Q: "quantized control Q(u) (5)",
 }

@@ -1,23 +1,19 @@
-"""``simulate``: one call, two engines, one result type."""
+"""``simulate``: one call, two engines, one result type, on any diagram of kernel blocks."""
 
 from __future__ import annotations
 
-import json
 import math
-import os
+import re
 import time as _time
-from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 
-from . import engine as _eng
-from .closed_loop import _check_structure, build_closed_loop, initial_state
+from .closed_loop import _check_structure, build_closed_loop, initial_state, structure_label
+from .compiler import CompiledDiagram, compile as compile_diagram
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
-from .kernels.funnel import performance
-from .kernels.plant import disturbance
 from .params import Config
-from .signals import vec
+from .result import SimulationResult
 
 __all__ = ["ENGINES", "MODES", "SimulationResult", "simulate"]
 
@@ -25,134 +21,6 @@ ENGINES = ("fast", "control")
 #: Wall-time budget of ``engine="control"`` when none is given, in seconds.
 DEFAULT_MAX_WALL_TIME = 600.0
 MODES = ("continuous", "sampled")
-
-#: Per-axis signals of a result (each an (n, 2) array), in the order they are saved.
-AXIS_SIGNALS = (
-    "x_p", "x_v", "x_pd", "x_pd_dot", "e_p", "u", "u_q", "rho", "zeta", "F", "F_hat", "z", "alpha", "abar",
-    "abar_dot", "e_v", "v", "xi",
-)
-
-
-@dataclass
-class SimulationResult:
-    """Every signal of a run, by name, on the sample times ``t``.
-
-    Per-axis signals are ``(n, 2)`` arrays (column 0 drive, column 1 sense): ``x_p, x_v,
-    x_pd, x_pd_dot, e_p, u, u_q, rho, zeta, F, F_hat, z, alpha, abar, abar_dot, e_v, v, xi``.
-    ``est_state`` is ``(n, 2, ne)``: W per axis (MLP, ne = 1) or the weight vectors (RBFNN).
-
-    For the backstepping baseline ``z`` is ``z1 = e_p``, ``abar`` is the unfiltered ``alpha``,
-    ``abar_dot`` is ``alpha'`` and ``rho``/``zeta`` are the funnel of the configuration
-    (drawn for comparison; the baseline does not use it).
-
-    ``violation`` is ``None`` or a dict ``{t, axis, zeta, kind}`` when the run was stopped
-    early with ``on_violation="stop"``.
-    """
-
-    t: np.ndarray
-    x_p: np.ndarray
-    x_v: np.ndarray
-    x_pd: np.ndarray
-    x_pd_dot: np.ndarray
-    e_p: np.ndarray
-    u: np.ndarray
-    u_q: np.ndarray
-    rho: np.ndarray
-    zeta: np.ndarray
-    F: np.ndarray
-    F_hat: np.ndarray
-    z: np.ndarray
-    alpha: np.ndarray
-    abar: np.ndarray
-    abar_dot: np.ndarray
-    e_v: np.ndarray
-    v: np.ndarray
-    xi: np.ndarray
-    est_state: np.ndarray
-    config: Config
-    controller: str = "ppc"
-    estimator: str = "mlp"
-    quantizer: str | None = "log"
-    engine: str = "fast"
-    mode: str = "continuous"
-    dt: float = 1e-4
-    violation: dict | None = None
-    info: dict = field(default_factory=dict)
-
-    # -- convenience -----------------------------------------------------------------
-    @property
-    def n(self) -> int:
-        return self.t.shape[0]
-
-    @property
-    def completed(self) -> bool:
-        """True when the run reached its final time."""
-        return self.violation is None
-
-    @property
-    def eps_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Funnel bounds ``(-eps_lo rho, eps_up rho)`` as two (n, 2) arrays."""
-        f = self.config.funnel
-        return -np.asarray(f.eps_lo) * self.rho, np.asarray(f.eps_up) * self.rho
-
-    def window(self, t_from: float = 0.0, t_to: float = math.inf) -> np.ndarray:
-        """Boolean mask of the samples with ``t_from <= t <= t_to``."""
-        return (self.t >= t_from - 1e-12) & (self.t <= t_to + 1e-12)
-
-    def __repr__(self) -> str:
-        state = "complete" if self.completed else f"stopped at t={self.violation['t']:.4g} ({self.violation['kind']})"
-        return (f"SimulationResult({self.controller}/{self.estimator}/{self.quantizer or 'none'}, engine={self.engine}"
-                f", mode={self.mode}, n={self.n}, t=[{self.t[0]:.4g}, {self.t[-1]:.4g}], {state})")
-
-    # -- conversions -----------------------------------------------------------------
-    def to_timeresponse(self) -> ct.TimeResponseData:
-        """The run as python-control ``TimeResponseData`` (outputs: every per-axis signal)."""
-        names = [s for n in AXIS_SIGNALS for s in vec(n)]
-        outputs = np.concatenate([getattr(self, n).T for n in AXIS_SIGNALS], axis=0)
-        states = self.est_state.reshape(self.n, -1).T
-        ne = self.est_state.shape[2]
-        state_labels = [f"est{i + 1}[{j}]" for i in range(2) for j in range(ne)]
-        return ct.TimeResponseData(self.t, outputs, states, None, output_labels=names, state_labels=state_labels,
-                                   title=repr(self), sysname=f"{self.controller}_{self.estimator}", issiso=False)
-
-    def to_pandas(self):
-        """The run as a ``pandas.DataFrame`` indexed by ``t``, one column per signal and axis (``e_p[0]`` ...)."""
-        import pandas as pd
-
-        data = {f"{n}[{i}]": getattr(self, n)[:, i] for n in AXIS_SIGNALS for i in range(2)}
-        return pd.DataFrame(data, index=pd.Index(self.t, name="t"))
-
-    # -- files ---------------------------------------------------------------------------
-    def save(self, path, overwrite: bool = False) -> str:
-        """Write the run as a compressed ``.npz`` (arrays plus JSON metadata; no pickle).
-
-        Refuses to replace an existing file unless ``overwrite=True``.
-        """
-        path = os.fspath(path)
-        if not path.endswith(".npz"):
-            path += ".npz"
-        if os.path.exists(path) and not overwrite:
-            raise FileExistsError(f"{path} exists; pass overwrite=True to replace it.")
-        meta = {
-            "config": self.config.to_dict(), "controller": self.controller, "estimator": self.estimator,
-            "quantizer": self.quantizer, "engine": self.engine, "mode": self.mode, "dt": self.dt,
-            "violation": self.violation, "info": self.info, "format": "memsgyro_ctrl.SimulationResult/1",
-        }
-        arrays = {n: getattr(self, n) for n in ("t",) + AXIS_SIGNALS + ("est_state",)}
-        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
-        return path
-
-    @classmethod
-    def load(cls, path) -> SimulationResult:
-        """Read a run written by :meth:`save` (``allow_pickle=False``)."""
-        with np.load(os.fspath(path), allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != "memsgyro_ctrl.SimulationResult/1":
-                raise ValidationError("path", os.fspath(path), "a file written by SimulationResult.save")
-            arrays = {n: z[n] for n in ("t",) + AXIS_SIGNALS + ("est_state",)}
-        return cls(**arrays, config=Config.from_dict(meta["config"]), controller=meta["controller"],
-                   estimator=meta["estimator"], quantizer=meta["quantizer"], engine=meta["engine"],
-                   mode=meta["mode"], dt=meta["dt"], violation=meta["violation"], info=meta["info"])
 
 
 # ----------------------------------------------------------------------------- validation
@@ -185,29 +53,122 @@ def _steps(T: float, dt: float) -> int:
     return n
 
 
+# ----------------------------------------------------------------------------- diagrams
+_STRUCTURES: dict[tuple, CompiledDiagram] = {}
+
+
+def structure_diagram(cfg: Config, controller="ppc", estimator="mlp", quantizer="log", hold=None) -> CompiledDiagram:
+    """The compiled diagram of a built-in structure (or one with a user's block in it) for ``cfg``.
+
+    Built-in structures are compiled once per structure (and ``n_nodes``); a parameter change only
+    repacks the parameter vector (:meth:`CompiledDiagram.pack_config`).
+    """
+    named = all(not isinstance(v, ct.NonlinearIOSystem) for v in (controller, estimator, quantizer))
+    key = (controller, estimator, quantizer, cfg.estimator.n_nodes, None if hold is None else tuple(hold))
+    if named and key in _STRUCTURES:
+        return _STRUCTURES[key]
+    cd = compile_diagram(build_closed_loop(cfg, controller, estimator, quantizer), hold=hold)
+    if named:
+        _STRUCTURES[key] = cd
+    return cd
+
+
+def _as_diagram(system, controller, estimator, quantizer, hold):
+    """``(compiled diagram, cfg or None, structure labels)`` of what ``simulate`` was given."""
+    if isinstance(system, Config):
+        _check_structure(controller, estimator, quantizer)
+        q = None if quantizer == "none" else quantizer
+        return structure_diagram(system, controller, estimator, q, hold), system, structure_label(controller,
+                                                                                                  estimator, q)
+    if isinstance(system, CompiledDiagram):
+        cd = system if hold is None or tuple(hold) == system.hold else compile_diagram(system.system, hold=hold)
+        return cd, None, (None, None, None)
+    if isinstance(system, ct.InterconnectedSystem):
+        return compile_diagram(system, hold=hold), None, (None, None, None)
+    raise ValidationError("system", type(system).__name__,
+                          "a memsgyro_ctrl.Config (e.g. mg.presets.paper()) or a diagram "
+                          "(control.InterconnectedSystem of kernel blocks, e.g. mg.build_closed_loop(cfg))")
+
+
+def record_steps(n_steps: int, stride: int, k_fail: int | None = None) -> np.ndarray:
+    """The step indices a run records: every ``stride``-th, the last, and a failing step."""
+    idx = np.arange(0, n_steps + 1, stride)
+    if idx[-1] != n_steps:
+        idx = np.append(idx, n_steps)
+    if k_fail is not None and k_fail >= 0:
+        idx = idx[idx < k_fail]
+        idx = np.append(idx, k_fail)
+    return idx
+
+
+def _discretisation(mode: str, dt: float, hold) -> str:
+    if mode == "continuous":
+        return f"RK4 over the whole diagram, every block at every stage, dt={dt:g}"
+    return f"zero-order hold of {', '.join(hold)} over each sample, RK4 within it, dt={dt:g}"
+
+
+def describe_failure(cd: CompiledDiagram, status: int, where: int, value: float, lim) -> tuple:
+    """``(kind, where name, axis or None, bounds or None)`` of an engine status."""
+    if status == 1:
+        idx, lo, hi, _ = lim
+        name = cd.signal_names[int(idx[int(where)])]
+        m = re.match(r".*\[(\d+)\]$", name)
+        return "funnel", name, int(m.group(1)) if m else 0, (float(lo[int(where)]), float(hi[int(where)]))
+    w = int(where)
+    name = cd.state_labels[w] if w < cd.nx else cd.signal_names[w - cd.nx]
+    return ("nonfinite" if status == 2 else "diverged"), name, None, None
+
+
+def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_violation: str, ctx="", axis=None,
+                   bounds=None, bound=math.nan):
+    t = float(res.t[k])
+    if kind == "funnel":
+        res.violation = {"t": t, "axis": int(axis) + 1, "zeta": float(value), "kind": "funnel", "where": str(where)}
+        err = FunnelViolation(t, int(axis) + 1, float(value), bounds, partial=res, context=ctx)
+    elif kind == "nonfinite":
+        res.violation = {"t": t, "axis": None, "zeta": None, "kind": "nonfinite", "where": str(where)}
+        err = NonFiniteStateError(t, str(where), partial=res, context=ctx)
+    else:
+        res.violation = {"t": t, "axis": None, "zeta": None, "kind": "diverged", "where": str(where)}
+        err = DivergenceError(t, str(where), float(value), bound, partial=res, context=ctx)
+    if on_violation == "raise":
+        raise err
+    return res
+
+
+def make_result(cd: CompiledDiagram, t, X, Y, cfg, labels, engine, mode, dt) -> SimulationResult:
+    c, e, q = labels
+    return SimulationResult(t, X, Y, cd.state_labels, cd.state_names, cd.signal_names, cfg, c, e, q, engine, mode,
+                            dt, None, {}, cd.system.name)
+
+
 # ----------------------------------------------------------------------------- simulate
-def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mode: str = "continuous",
-             controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", *,
-             on_violation: str = "raise", divergence_bound: float = 1e9, stride: int = 1,
+def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mode: str = "continuous",
+             controller="ppc", estimator="mlp", quantizer="log", *, on_violation: str = "raise",
+             divergence_bound: float = 1e9, stride: int = 1, hold=None, x0=None, params: dict | None = None,
              method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-10, max_step: float | None = None,
-             params: dict | None = None, max_wall_time: float | None = None) -> SimulationResult:
-    """Simulate the closed loop.
+             max_wall_time: float | None = None) -> SimulationResult:
+    """Simulate the closed loop, or any diagram of kernel blocks.
 
     Parameters
     ----------
-    cfg : Config
-        The configuration (``presets.paper()``, or a changed copy).
+    system : Config or control.InterconnectedSystem or CompiledDiagram
+        A configuration (``presets.paper()``, or a changed copy), run on the structure named by
+        ``controller, estimator, quantizer``; or a diagram (``mg.build_closed_loop(...)``,
+        ``control.interconnect`` of blocks, a user's blocks included), whose initial state comes from
+        its blocks.
     T, dt : float
         Final time and sample interval (``T`` a whole multiple of ``dt``). The result has
         ``T/dt + 1`` samples (every ``stride``-th of them).
     engine : {"fast", "control"}
-        ``"fast"``: the compiled fused loop (:mod:`memsgyro_ctrl.engine`). ``"control"``:
-        ``control.input_output_response`` on :func:`build_closed_loop` (the reference path).
+        ``"fast"``: the diagram compiled into one step (:func:`memsgyro_ctrl.compile`).
+        ``"control"``: ``control.input_output_response`` on the same diagram (the reference path;
+        it also runs blocks without kernels).
     mode : {"continuous", "sampled"}
-        Fast engine only. ``"continuous"``: RK4 with step dt, the quantizer at every stage;
-        ``"sampled"``: a digital controller holding Q(u) over each sample (see the engine).
+        Fast engine only. ``"continuous"``: RK4 with step dt, every block at every stage;
+        ``"sampled"``: a digital controller holding the ``hold`` signals (Q(u)) over each sample.
     controller, estimator, quantizer
-        The structure, as for :func:`build_closed_loop`.
+        The structure when ``system`` is a Config, as for :func:`build_closed_loop` (names or blocks).
     on_violation : {"raise", "stop"}
         What to do when the accepted trajectory leaves the funnel (or turns non-finite, or
         diverges): raise (:class:`FunnelViolation`, :class:`NonFiniteStateError`,
@@ -216,12 +177,19 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
     divergence_bound : float
         A state of larger magnitude counts as divergence.
     stride : int
-        Fast engine: record every ``stride``-th sample (the step stays ``dt``).
+        Fast engine: record every ``stride``-th sample (the step stays ``dt``; every step is checked).
+    hold : sequence of str, optional
+        ``mode="sampled"``: the signals held over each sample (default every ``u_q[...]``).
+    x0 : array_like or dict, optional
+        Initial state (in the order of the diagram's state labels, or a dict by state name); default
+        the blocks' own (``x_p0, x_v0`` of the configuration, ``abar(0) = alpha(0)``, weights zero).
+    params : dict, optional
+        Parameter overrides by name, as python-control's ``params=``: they reach every block that has
+        the parameter, through its record (so ``params={"level_ratio": 0.8}`` changes the law's
+        divisor g with the quantizer, exactly as ``cfg.replace(level_ratio=0.8)`` does).
     method, rtol, atol, max_step
         ``engine="control"``: solver of ``scipy.integrate.solve_ivp`` and its tolerances;
         ``max_step`` defaults to ``dt``.
-    params : dict, optional
-        ``engine="control"``: parameter overrides passed to ``input_output_response``.
     max_wall_time : float, optional
         ``engine="control"``: stop with a :class:`SimulationError` (saying how far the solver
         got) when the run takes longer than this many seconds of wall time. Default (None):
@@ -249,123 +217,106 @@ def simulate(cfg: Config, T: float = 1.0, dt: float = 1e-4, engine: str = "fast"
     >>> res.e_p.shape
     (1001, 2)
     """
-    if not isinstance(cfg, Config):
-        raise ValidationError("cfg", type(cfg).__name__, "a memsgyro_ctrl.Config (e.g. mg.presets.paper())")
     if engine not in ENGINES:
         raise ValidationError("engine", engine, f"one of {list(ENGINES)}")
     if on_violation not in ("raise", "stop"):
         raise ValidationError("on_violation", on_violation, "'raise' or 'stop'")
-    quantizer, T, dt, n_steps, divergence_bound = check_run_arguments(
-        mode, controller, estimator, quantizer, T, dt, divergence_bound)
+    named = (controller, estimator, quantizer) if isinstance(system, Config) else ("ppc", "mlp", "log")
+    quantizer_, T, dt, n_steps, divergence_bound = check_run_arguments(mode, *named, T, dt, divergence_bound)
+    if isinstance(system, Config):
+        quantizer = quantizer_
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
         raise ValidationError("stride", stride, "a whole number >= 1")
     if engine == "fast":
-        if params is not None:
-            raise ValidationError("params", params, "None with engine='fast' (change cfg with cfg.replace instead)")
         if max_wall_time is not None:
             raise ValidationError("max_wall_time", max_wall_time, "None with engine='fast' (it always finishes)")
-        return _simulate_fast(cfg, n_steps, dt, mode, controller, estimator, quantizer, on_violation,
-                              divergence_bound, int(stride))
+        cd, cfg, labels = _as_diagram(system, controller, estimator, quantizer, hold)
+        if mode == "sampled" and not cd.hold:
+            raise ValidationError("hold", hold, "the signals to hold over each sample in mode='sampled'",
+                                  hint="This diagram has no u_q signal: pass hold=['name', ...].")
+        return _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, divergence_bound, int(stride),
+                              x0, params)
     if mode != "continuous":
         raise ValidationError("mode", mode, "'continuous' with engine='control' (the sampled mode is the fast engine's)")
     if stride != 1:
         raise ValidationError("stride", stride, "1 with engine='control'")
+    if hold is not None:
+        raise ValidationError("hold", hold, "None with engine='control' (nothing is held in continuous time)")
     if max_wall_time is None:
         max_wall_time = DEFAULT_MAX_WALL_TIME
     elif not (isinstance(max_wall_time, (int, float, np.floating, np.integer)) and max_wall_time > 0):
         raise ValidationError("max_wall_time", max_wall_time, "a number of seconds > 0 (math.inf: no limit), or None")
-    return _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_violation, divergence_bound,
-                             method, rtol, atol, max_step, params, max_wall_time)
+    return _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_violation, divergence_bound,
+                             method, rtol, atol, max_step, params, max_wall_time, x0)
 
 
-def _series(fn, t):
-    """(n, 2) array of a scalar kernel ``fn(t_k, axis)`` along ``t``."""
-    return np.array([[fn(tk, 0), fn(tk, 1)] for tk in t.tolist()])
-
-
-def _est_ne(estimator, cfg):
-    return 1 if estimator == "mlp" else cfg.estimator.n_nodes
-
-
-def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_violation: str, cfg: Config, ctx=""):
-    t = float(res.t[k])
-    if kind == "funnel":
-        axis = int(where) + 1
-        f = cfg.funnel
-        bounds = (-f.eps_lo[axis - 1], f.eps_up[axis - 1])
-        res.violation = {"t": t, "axis": axis, "zeta": float(value), "kind": "funnel"}
-        err = FunnelViolation(t, axis, float(value), bounds, partial=res, context=ctx)
-    elif kind == "nonfinite":
-        res.violation = {"t": t, "axis": None, "zeta": None, "kind": "nonfinite", "where": str(where)}
-        err = NonFiniteStateError(t, str(where), partial=res, context=ctx)
+def _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, bound, stride, x0, params):
+    if params:
+        P = cd.pack(params) if cfg is None else cd.pack_config(_config_with(cfg, params))
     else:
-        res.violation = {"t": t, "axis": None, "zeta": None, "kind": "diverged", "where": str(where)}
-        err = DivergenceError(t, str(where), float(value), res.info.get("divergence_bound", math.nan),
-                              partial=res, context=ctx)
-    if on_violation == "raise":
-        raise err
-    return res
-
-
-def _state_name(j: int, estimator: str, ne: int) -> str:
-    base = ["x_p[0]", "x_p[1]", "x_v[0]", "x_v[1]", "abar[0]", "abar[1]"]
-    if j >= 0:
-        if j < 6:
-            return base[j]
-        i, k = divmod(j - 6, ne)
-        return f"W[{i}]" if estimator == "mlp" else f"w{i + 1}[{k}]"
-    return f"u[{-j - 1}]"
-
-
-def _simulate_fast(cfg, n_steps, dt, mode, controller, estimator, quantizer, on_violation, bound, stride):
-    p = _eng.pack_params(cfg)
-    C = np.asarray(cfg.estimator.centers, float)
-    x0 = _eng.initial_state(cfg, controller, estimator)
-    m = _eng.record_length(n_steps, stride)
-    out_x = np.zeros((m, x0.size))
-    out_sig = np.zeros((m, _eng.NSIG, 2))
+        P = cd.pack() if cfg is None else cd.pack_config(cfg)
+    if params and cfg is not None:
+        cfg = _config_with(cfg, params)
+    x = cd.x0(P, cfg=cfg, x0=x0)
+    lim = cd.limits(P)
+    m = len(record_steps(n_steps, stride))
+    out_x = np.zeros((m + 1, cd.nx))
+    out_y = np.zeros((m + 1, cd.ny))
     info = np.zeros(6)
+    uext = np.zeros(cd.ninputs)
     t0 = _time.perf_counter()
-    _eng.run_one(p, C, x0, _eng.CONTROLLERS[controller], _eng.ESTIMATORS[estimator], _eng.QUANTIZERS[quantizer],
-                 _eng.MODES[mode], 0.0, dt, n_steps, stride, bound, out_x, out_sig, info)
+    cd.module.run_one(x, P, uext, 0.0, dt, n_steps, stride, bound, mode == "sampled", lim[0], lim[1], lim[2], lim[3],
+                      out_x, out_y, info)
     wall = _time.perf_counter() - t0
-    rec = int(info[5])
-    idx = np.arange(0, n_steps + 1, stride)
-    if idx[-1] != n_steps:
-        idx = np.append(idx, n_steps)
-    t = idx[:rec] * dt
-    res = _result_from_engine(cfg, t, out_x[:rec], out_sig[:rec], controller, estimator, quantizer, "fast", mode, dt)
-    res.info.update({"wall_time_s": wall, "guarded_stage_evaluations": int(info[4]), "divergence_bound": bound,
-                     "discretisation": f"{'RK4, quantizer at every stage' if mode == 'continuous' else 'zero-order hold of Q(u), RK4 within each sample'}, dt={dt:g}"})
-    status = int(info[0])
-    if status != _eng.STATUS_OK:
-        kind = {_eng.STATUS_FUNNEL: "funnel", _eng.STATUS_NONFINITE: "nonfinite", _eng.STATUS_DIVERGED: "diverged"}[status]
-        where = int(info[2]) if kind == "funnel" else _state_name(int(info[2]), estimator, _est_ne(estimator, cfg))
-        return _raise_or_stop(res, kind, rec - 1, where, info[3], on_violation, cfg,
-                              ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, configuration '{cfg.name}')")
+    status, k_fail, rec = int(info[0]), int(info[1]), int(info[5])
+    steps = record_steps(n_steps, stride, k_fail if status else None)
+    res = make_result(cd, steps * dt, out_x[:rec].copy(), out_y[:rec].copy(), cfg, labels, "fast", mode, dt)
+    res.info.update({"wall_time_s": wall, "divergence_bound": bound, "discretisation": _discretisation(mode, dt, cd.hold),
+                     "structure_key": cd.key})
+    if status != 0:
+        kind, where, axis, bounds = describe_failure(cd, status, int(info[2]), info[3], lim)
+        name = getattr(cfg, "name", None) or cd.system.name
+        return _raise_or_stop(res, kind, rec - 1, where, info[3], on_violation,
+                              ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, configuration '{name}')",
+                              axis=axis, bounds=bounds, bound=bound)
     return res
 
 
-def _result_from_engine(cfg, t, X, S, controller, estimator, quantizer, engine, mode, dt):
-    E = _eng
-    ne = _est_ne(estimator, cfg)
-    sig = {name: S[:, k, :].copy() for k, name in enumerate(E.SIGNALS)}
-    return SimulationResult(
-        t=t, x_p=X[:, 0:2].copy(), x_v=X[:, 2:4].copy(), x_pd=sig["x_pd"], x_pd_dot=sig["x_pd_dot"], e_p=sig["e_p"],
-        u=sig["u"], u_q=sig["u_q"], rho=sig["rho"], zeta=sig["zeta"], F=sig["F"], F_hat=sig["F_hat"], z=sig["z"],
-        alpha=sig["alpha"], abar=sig["abar"], abar_dot=sig["abar_dot"], e_v=sig["e_v"], v=sig["v"], xi=sig["xi"],
-        est_state=X[:, 6:].reshape(len(t), 2, ne).copy(), config=cfg, controller=controller, estimator=estimator,
-        quantizer=quantizer, engine=engine, mode=mode, dt=dt,
-    )
+def _config_with(cfg: Config, params: dict) -> Config:
+    from .params import FLAT_NAMES
+
+    if not isinstance(params, dict):
+        raise ValidationError("params", params, "a dict of parameter names to values, or None")
+    unknown = sorted(set(params) - set(FLAT_NAMES))
+    if unknown:
+        raise ValidationError("params", unknown[0], f"one of the parameter names {sorted(FLAT_NAMES)}")
+    return cfg.replace(**params)
 
 
-def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_violation, bound, method, rtol, atol,
-                      max_step, params, max_wall_time=None):
-    sys = build_closed_loop(cfg, controller, estimator, quantizer)
-    x0 = initial_state(cfg, sys, controller, estimator)
+def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_violation, bound, method, rtol, atol,
+                      max_step, params, max_wall_time=None, x0=None):
+    if isinstance(system, Config):
+        cfg = system
+        sys = build_closed_loop(cfg, controller, estimator, quantizer)
+        labels = structure_label(controller, estimator, quantizer)
+    elif isinstance(system, CompiledDiagram):
+        cfg, sys, labels = None, system.system, (None, None, None)
+    elif isinstance(system, ct.InterconnectedSystem):
+        cfg, sys, labels = None, system, (None, None, None)
+    else:
+        raise ValidationError("system", type(system).__name__, "a memsgyro_ctrl.Config or a control.InterconnectedSystem")
+    try:
+        cd = compile_diagram(sys)
+    except ValidationError:
+        cd = None  # a block without kernels: python-control alone runs it
+    if x0 is None:
+        xinit = initial_state(cfg, sys) if not params else _initial_with_params(sys, cfg, params)
+    else:
+        xinit = _control_x0(sys, x0)
     t = np.arange(n_steps + 1) * dt
     kw = {"rtol": rtol, "atol": atol, "max_step": dt if max_step is None else max_step}
-    ctx = f"(engine='control', solver {method}, rtol={rtol:g}, configuration '{cfg.name}')"
+    name = getattr(cfg, "name", None) or sys.name
+    ctx = f"(engine='control', solver {method}, rtol={rtol:g}, configuration '{name}')"
     # python-control reports a NaN inside a block as "algebraic loop detected" (its fixed-point
     # iteration of the static signals cannot converge on NaN). Watch every right-hand side
     # evaluation so that the run stops with the time and the states instead.
@@ -394,73 +345,114 @@ def _simulate_control(cfg, n_steps, dt, controller, estimator, quantizer, on_vio
 
     sys._rhs = watched_rhs
     t0 = _time.perf_counter()
-    resp = ct.input_output_response(sys, t, 0.0, x0, params=params, solve_ivp_method=method, solve_ivp_kwargs=kw,
-                                    return_states=True, ignore_errors=True)
+    try:
+        resp = ct.input_output_response(sys, t, np.zeros((sys.ninputs, t.size)), xinit, params=params,
+                                        solve_ivp_method=method, solve_ivp_kwargs=kw, return_states=True,
+                                        ignore_errors=True)
+    finally:
+        del sys._rhs  # the instance attribute shadowed the method
     wall = _time.perf_counter() - t0
-    y = {lab: resp.outputs[k] for k, lab in enumerate(sys.output_labels)}
-    nt = resp.time.shape[0]
     tt = resp.time
-
-    def pair(name):
-        return np.stack([y[f"{name}[0]"], y[f"{name}[1]"]], axis=1)
-
-    ne = _est_ne(estimator, cfg)
-    est_labels = [lab for lab in sys.state_labels if lab.startswith("est_")]
-    est = resp.states[[sys.state_labels.index(lab) for lab in est_labels]].T.reshape(nt, 2, ne)
-    f = cfg.funnel
-    rho = _series(lambda tk, i: performance(tk, f.rho_0[i], f.rho_inf[i], f.l[i])[0], tt) \
-        if controller != "ppc" else pair("rho")
-    d = cfg.disturbance
-    xi = _series(lambda tk, i: disturbance(tk, d.cos_amp[i], d.cos_freq[i], d.sin_amp[i], d.sin_freq[i]), tt)
-    e_p = pair("e_p")
-    if controller == "ppc":
-        z, zeta, abar, abar_dot, v = pair("z"), pair("zeta"), pair("abar"), pair("abar_dot"), pair("v")
+    X = np.asarray(resp.states).T.reshape(tt.size, -1)
+    Y = _signals_along(sys, cd, tt, X, params, cfg)
+    if cd is not None:
+        state_names, signal_names = cd.state_names, cd.signal_names
     else:
-        z, zeta, abar, abar_dot, v = e_p, e_p / rho, pair("alpha"), pair("alpha_dot"), np.zeros_like(e_p)
-    res = SimulationResult(
-        t=tt, x_p=pair("x_p"), x_v=pair("x_v"), x_pd=pair("x_pd"), x_pd_dot=pair("x_pd_dot"), e_p=e_p, u=pair("u"),
-        u_q=pair("u_q"), rho=rho, zeta=zeta, F=pair("F"), F_hat=pair("F_hat"), z=z, alpha=pair("alpha"), abar=abar,
-        abar_dot=abar_dot, e_v=pair("e_v"), v=v, xi=xi, est_state=est, config=cfg, controller=controller,
-        estimator=estimator, quantizer=quantizer, engine="control", mode="continuous", dt=dt,
-    )
+        state_names = [s for b in sys.syslist for s in b.state_labels]
+        bare = [s for b in sys.syslist for s in b.output_labels]
+        qual = [f"{b.name}.{s}" for b in sys.syslist for s in b.output_labels]
+        signal_names = [s if bare.count(s) == 1 else q for s, q in zip(bare, qual)]
+    c, e, q = labels
+    res = SimulationResult(tt, X, Y, list(sys.state_labels), state_names, signal_names, cfg, c, e, q, "control",
+                           "continuous", dt, None, {}, sys.name)
     res.info.update({"wall_time_s": wall, "solver": method, "rtol": rtol, "atol": atol, "max_step": kw["max_step"],
                      "divergence_bound": bound, "solver_message": str(getattr(resp, "message", "")),
                      "discretisation": f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}, max_step={kw['max_step']:g}"})
-    # first bad accepted sample, in time order: non-finite, diverged or outside the funnel
-    X = np.concatenate([res.x_p, res.x_v, res.u], axis=1)
-    bad_nf = ~np.all(np.isfinite(X), axis=1)
-    bad_div = np.any(np.abs(np.where(np.isfinite(X), X, 0.0))[:, :4] > bound, axis=1)
-    if controller == "ppc":
-        lo, hi = -np.asarray(f.eps_lo), np.asarray(f.eps_up)
-        bad_f = np.any(~((zeta > lo) & (zeta < hi)), axis=1)
-    else:
-        bad_f = np.zeros(nt, bool)
+    # first bad accepted sample, in time order: non-finite, diverged or outside an enforced limit
+    bad_nf = ~np.all(np.isfinite(X), axis=1) | ~np.all(np.isfinite(Y), axis=1)
+    bad_div = np.any(np.abs(np.where(np.isfinite(X), X, 0.0)) > bound, axis=1)
+    lim = _control_limits(sys, cd, params)
+    bad_f = np.zeros(tt.size, bool)
+    for (k, lo, hi) in lim:
+        bad_f |= ~((Y[:, k] > lo) & (Y[:, k] < hi))
     bad = bad_nf | bad_div | bad_f
     if np.any(bad):
         k = int(np.argmax(bad))
-        sl = slice(0, k + 1)
-        part = _truncate(res, sl)
-        names = ["x_p[0]", "x_p[1]", "x_v[0]", "x_v[1]", "u[0]", "u[1]"]
+        part = res.truncated(k)
         if bad_nf[k]:
-            return _raise_or_stop(part, "nonfinite", k, names[int(np.argmax(~np.isfinite(X[k])))], math.nan,
-                                  on_violation, cfg, ctx)
+            row = np.concatenate([X[k], Y[k]])
+            j = int(np.argmax(~np.isfinite(row)))
+            where = res.state_labels[j] if j < X.shape[1] else signal_names[j - X.shape[1]]
+            return _raise_or_stop(part, "nonfinite", k, where, math.nan, on_violation, ctx)
         if bad_div[k]:
-            j = int(np.argmax(np.abs(X[k, :4])))
-            return _raise_or_stop(part, "diverged", k, names[j], X[k, j], on_violation, cfg, ctx)
-        ax = int(np.argmax(~((zeta[k] > lo) & (zeta[k] < hi))))
-        return _raise_or_stop(part, "funnel", k, ax, zeta[k, ax], on_violation, cfg, ctx)
-    if nt < n_steps + 1:
-        part = res
+            j = int(np.argmax(np.abs(X[k])))
+            return _raise_or_stop(part, "diverged", k, res.state_labels[j], X[k, j], on_violation, ctx, bound=bound)
+        for (j, lo, hi) in lim:
+            if not (lo < Y[k, j] < hi):
+                name = signal_names[j]
+                m = re.match(r".*\[(\d+)\]$", name)
+                return _raise_or_stop(part, "funnel", k, name, Y[k, j], on_violation, ctx,
+                                      axis=int(m.group(1)) if m else 0, bounds=(lo, hi))
+    if tt.size < n_steps + 1:
         msg = (f"the solver stopped at t = {tt[-1]:.6g} s before T = {n_steps * dt:g} s: "
                f"{res.info['solver_message']} {ctx}. The loop is stiff in its transient (see docs/theory.md); "
                "try method='LSODA' or 'Radau', or the fast engine.")
-        raise SimulationError(msg, float(tt[-1]), partial=part)
+        raise SimulationError(msg, float(tt[-1]), partial=res)
     return res
 
 
-def _truncate(res: SimulationResult, sl: slice) -> SimulationResult:
-    kw = {n: getattr(res, n)[sl] for n in ("t",) + AXIS_SIGNALS + ("est_state",)}
-    out = SimulationResult(**kw, config=res.config, controller=res.controller, estimator=res.estimator,
-                           quantizer=res.quantizer, engine=res.engine, mode=res.mode, dt=res.dt)
-    out.info = dict(res.info)
+def _initial_with_params(sys, cfg, params):
+    return initial_state(None if cfg is None else _config_with(cfg, params), sys, params=params)
+
+
+def _control_x0(sys, x0):
+    if isinstance(x0, dict):
+        x = initial_state(None, sys)
+        names = [s for b in sys.syslist for s in b.state_labels]
+        for n, v in x0.items():
+            if n in sys.state_labels:
+                x[sys.state_labels.index(n)] = float(v)
+            elif names.count(n) == 1:
+                x[names.index(n)] = float(v)
+            else:
+                raise ValidationError("x0", n, f"a state name of the diagram {names}")
+        return x
+    x = np.asarray(x0, dtype=float).reshape(-1)
+    if x.size != sys.nstates:
+        raise ValidationError("x0", f"array of {x.size}", f"{sys.nstates} numbers in the order of state_labels")
+    return x
+
+
+def _signals_along(sys, cd, t, X, params, cfg):
+    """Every block output at the accepted points ``(t_k, x_k)``."""
+    if cd is not None:
+        if params:
+            P = cd.pack(params) if cfg is None else cd.pack_config(_config_with(cfg, params))
+        else:
+            P = cd.pack() if cfg is None else cd.pack_config(cfg)
+        return np.array([cd.signals(tk, xk, P) for tk, xk in zip(t.tolist(), X)]).reshape(t.size, cd.ny)
+    sys._update_params(params or {})
+    ny = sum(b.noutputs for b in sys.syslist)
+    out = np.zeros((t.size, ny))
+    for k, (tk, xk) in enumerate(zip(t.tolist(), X)):
+        _, ylist = sys._compute_static_io(tk, xk, np.zeros(sys.ninputs))
+        out[k] = ylist[:ny]
+    return out
+
+
+def _control_limits(sys, cd, params):
+    """``[(signal index, lo, hi)]`` of the enforced limits of the diagram's kernel blocks."""
+    from .kernel_block import KernelBlock
+
+    out = []
+    off = 0
+    for b in sys.syslist:
+        if isinstance(b, KernelBlock) and b.limits is not None and b.enforce_limits:
+            eff = dict(b.params)
+            eff.update(sys.params)
+            if params:
+                eff.update(params)
+            i, lo, hi = b.limit_arrays(b.record.pack(eff))
+            out += [(off + int(a), float(c), float(d)) for a, c, d in zip(i, lo, hi)]
+        off += b.noutputs
     return out

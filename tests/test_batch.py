@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import memsgyro_ctrl as mg
-from memsgyro_ctrl import batch, engine
+from memsgyro_ctrl import batch
 
 T, DT, T_FROM = 0.08, 1e-4, 0.04
 SIGNALS = ("t", "x_p", "x_v", "e_p", "u", "u_q", "rho", "zeta", "F", "F_hat", "abar", "est_state")
@@ -141,36 +141,9 @@ def test_metrics_result_has_no_records(paper):
     assert "B=1" in repr(out)
 
 
-def test_engine_metric_layout_is_consistent():
-    assert engine.NMET == len(engine.METRICS)
-    assert engine.METRICS[engine.M_STD] == "steady_std_1"
-    assert engine.METRICS[engine.M_NSTEADY] == "steady_points"
-
-
 def test_docstring_example():
     res = doctest.testmod(batch, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert res.failed == 0
-
-
-@pytest.mark.parametrize("mode", [0, 1])
-def test_the_specialised_loops_equal_the_generic_ones(paper, mode):
-    """run_one / run_metrics compile the paper's structure on its own: same results, bit for bit."""
-    p, C = engine.pack_params(paper), np.asarray(paper.estimator.centers, float)
-    x0 = engine.initial_state(paper, "ppc", "mlp")
-    n, m = 400, 401
-    outs = []
-    for fn in (engine._run_one_ppc_mlp_log, engine._run_one_any):
-        ox, os_, info = np.zeros((m, x0.size)), np.zeros((m, engine.NSIG, 2)), np.zeros(6)
-        fn(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 1, 1e9, ox, os_, info)
-        outs.append((ox, os_, info))
-    for a, b in zip(*outs):
-        np.testing.assert_array_equal(a, b)
-    mets = []
-    for fn in (engine._run_metrics_ppc_mlp_log, engine._run_metrics_any):
-        out = np.zeros(engine.NMET)
-        fn(p, C, x0, 0, 0, 1, mode, 0.0, DT, n, 0.02, 1e9, out)
-        mets.append(out)
-    np.testing.assert_array_equal(*mets)
 
 
 @pytest.mark.parametrize("bound", [0.5, 194.0])

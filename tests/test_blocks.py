@@ -32,12 +32,15 @@ def test_plant_linearize_equals_hand_built_statespace(paper):
 
 def test_block_signals_are_the_contract(paper):
     g = blocks.gyroscope(paper)
-    assert g.input_labels == vec("u_q") and g.output_labels == vec("x_p") + vec("x_v") + vec("F")
+    assert g.input_labels == vec("u_q") and g.output_labels == vec("x_p") + vec("x_v") + vec("F") + vec("xi")
+    g2 = blocks.gyroscope(paper, disturbance="input")
+    assert g2.input_labels == vec("u_q") + vec("xi") and g2.output_labels == vec("x_p") + vec("x_v") + vec("F")
     p = blocks.ppc(paper)
     assert p.output_labels == vec("e_p") + vec("rho") + vec("zeta") + vec("z") + vec("alpha")
     for est in (blocks.mlp_estimator(paper), blocks.rbf_estimator(paper)):
         assert est.input_labels == vec("x_p") + vec("x_v") + vec("e_v")
-        assert est.output_labels == vec("F_hat")
+        assert est.output_labels[:2] == vec("F_hat")
+    assert blocks.mlp_estimator(paper).output_labels == vec("F_hat") + vec("h_sq")
     for q in (blocks.log_quantizer(paper), blocks.uniform_quantizer(paper), blocks.no_quantizer(paper)):
         assert q.input_labels == vec("u") and q.output_labels == vec("u_q")
     assert blocks.rbf_estimator(paper).nstates == 2 * paper.estimator.n_nodes
@@ -77,7 +80,7 @@ def test_every_combination_builds(paper, controller, quantizer):
         assert isinstance(sys, ct.InterconnectedSystem)
         assert sys.ninputs == 0
         assert set(vec("e_p") + vec("u_q") + vec("F_hat")) <= set(sys.output_labels)
-        x0 = mg.initial_state(paper, sys, controller, est)
+        x0 = mg.initial_state(paper, sys)
         assert np.all(np.isfinite(sys.dynamics(0.0, x0, [])))
 
 
@@ -85,12 +88,15 @@ def test_mlp_and_rbf_are_interchangeable(paper):
     """Same diagram, same signals: only the estimator's states differ."""
     a = mg.build_closed_loop(paper, estimator="mlp")
     b = mg.build_closed_loop(paper, estimator="rbf")
-    assert a.output_labels == b.output_labels
+    common = [s for s in a.output_labels if s in b.output_labels]
+    assert set(a.output_labels) - set(common) == set(vec("h_sq"))  # the MLP also gives ||h||^2
     assert b.nstates - a.nstates == 2 * paper.estimator.n_nodes - 2
     # with zero weights both estimate F_hat = 0 and give the same closed-loop rates for the plant
-    xa, xb = mg.initial_state(paper, a), mg.initial_state(paper, b, estimator="rbf")
+    xa, xb = mg.initial_state(paper, a), mg.initial_state(paper, b)
     ya, yb = a.output(0.0, xa, []), b.output(0.0, xb, [])
-    assert np.allclose(ya, yb)
+    ia = [a.output_labels.index(s) for s in common]
+    ib = [b.output_labels.index(s) for s in common]
+    assert np.allclose(ya[ia], yb[ib])
     assert np.allclose(a.dynamics(0.0, xa, [])[:6], b.dynamics(0.0, xb, [])[:6])
 
 

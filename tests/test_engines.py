@@ -38,7 +38,9 @@ def test_engines_agree_with_rbf_and_backstepping(smooth):
                          rtol=1e-10, atol=1e-12)
         rf = mg.simulate(smooth, T=T, engine="fast", controller=controller, estimator=estimator, quantizer=None)
         assert np.abs(rc.e_p - rf.e_p).max() < 1e-6, (controller, estimator)
-        assert np.abs(rc.abar - rf.abar).max() < 1e-4 * max(1.0, np.abs(rf.abar).max())
+        inner = "abar" if controller == "ppc" else "alpha"  # the law's input from the filter, or its own alpha
+        a, b = rc.signal(inner), rf.signal(inner)
+        assert np.abs(a - b).max() < 1e-4 * max(1.0, np.abs(b).max())
 
 
 @pytest.fixture(scope="module")

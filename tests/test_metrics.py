@@ -12,11 +12,9 @@ def _result(paper, t, e_p, u_q, rho=None):
     n = t.size
     z = np.zeros((n, 2))
     rho = np.full((n, 2), 0.5) if rho is None else rho
-    return mg.SimulationResult(
-        t=t, x_p=e_p.copy(), x_v=z, x_pd=z, x_pd_dot=z, e_p=e_p, u=u_q.copy(), u_q=u_q, rho=rho, zeta=e_p / rho,
-        F=z, F_hat=z, z=z, alpha=z, abar=z, abar_dot=z, e_v=z, v=z, xi=z, est_state=np.zeros((n, 2, 1)),
-        config=paper, dt=float(t[1] - t[0]),
-    )
+    return mg.SimulationResult.from_signals(
+        t, {"x_p": e_p.copy(), "x_v": z, "x_pd": z, "e_p": e_p, "u": u_q.copy(), "u_q": u_q, "rho": rho,
+            "zeta": e_p / rho}, config=paper, controller="ppc")
 
 
 @pytest.fixture

@@ -152,7 +152,7 @@ BAD_CALLS = [
     ({"stride": 0}, "stride"),
     ({"divergence_bound": -1}, "divergence_bound"),
     ({"engine": "control", "mode": "sampled"}, "mode"),
-    ({"engine": "fast", "params": {"k1": 1}}, "params"),
+    ({"engine": "fast", "params": {"k_one": 1}}, "params"),
     ({"engine": "fast", "max_wall_time": 10}, "max_wall_time"),
     ({"engine": "control", "max_wall_time": -1}, "max_wall_time"),
 ]
@@ -167,5 +167,5 @@ def test_bad_calls_get_clear_errors(paper, kwargs, param):
 
 
 def test_simulate_needs_a_config():
-    with pytest.raises(mg.ValidationError, match="cfg: must be a memsgyro_ctrl.Config"):
+    with pytest.raises(mg.ValidationError, match="system: must be a memsgyro_ctrl.Config .* or a diagram"):
         mg.simulate({"tau": 0.005})

@@ -32,7 +32,6 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.linalg import expm
 
-from .. import engine as _eng
 from ..blocks._common import check_choice
 from ..closed_loop import ESTIMATORS, build_closed_loop
 from ..errors import ValidationError
@@ -258,22 +257,17 @@ class PeriodicOrbit:
 
 
 class _EngineRHS:
-    """The fused closed loop's right-hand side ``f(t, x)`` (no quantizer), from the engine."""
+    """The closed loop's right-hand side ``f(t, x)`` (no quantizer), from its compiled diagram."""
 
     def __init__(self, cfg, estimator):
-        self.p = _eng.pack_params(cfg)
-        self.C = np.asarray(cfg.estimator.centers, float)
-        self.est = _eng.ESTIMATORS[estimator]
-        self.n = _eng.state_size(estimator, cfg.estimator.n_nodes)
-        self.sig = np.zeros((_eng.NSIG, 2))
-        self.h = np.zeros(self.C.shape[0])
-        self.uq = np.zeros(2)
+        from ..simulate import structure_diagram
+
+        self.cd = structure_diagram(cfg, "ppc", estimator, None)
+        self.P = self.cd.pack_config(cfg)
+        self.n = self.cd.nx
 
     def __call__(self, t, x):
-        dx = np.zeros(self.n)
-        _eng.evaluate(float(t), np.asarray(x, float), self.p, self.C, 0, self.est, 0, False, self.uq, dx, self.sig,
-                      self.h)
-        return dx
+        return self.cd.rhs(float(t), x, self.P)
 
 
 def periodic_orbit(cfg: Config, estimator: str = "mlp", n_settle: int = 3, samples_per_period: int = 150000,
@@ -304,7 +298,7 @@ def periodic_orbit(cfg: Config, estimator: str = "mlp", n_settle: int = 3, sampl
     res = simulate(cfg, T=(n_settle + 1) * T, dt=dt, engine="fast", mode="continuous", controller="ppc",
                    estimator=estimator, quantizer=None)
     k0 = n_settle * samples_per_period
-    X = np.concatenate([res.x_p, res.x_v, res.abar, res.est_state.reshape(res.n, -1)], axis=1)[k0:]
+    X = res.states[k0:]
     t = res.t[k0:]
     f = _EngineRHS(cfg, estimator)
     dX = np.array([f(tk, xk) for tk, xk in zip(t, X)])

@@ -100,24 +100,19 @@ def build_open_loop(cfg: Config, controller: str = "ppc", estimator: str = "mlp"
 def state_vector(res, k: int, state_labels) -> np.ndarray:
     """Sample ``k`` of a :class:`~memsgyro_ctrl.SimulationResult` as a state vector in the order ``state_labels``.
 
-    Labels are the InterconnectedSystem's (``gyro_x_p[0]``, ``dsc_abar[1]``, ``est_W[0]``,
-    ``est_w2[3]`` ...).
+    A label is found among the run's state labels, else by the block's own state name (the part
+    after a block prefix, ``x_p[0]`` of ``anyname_x_p[0]``), so the blocks' names do not matter.
     """
     out = np.empty(len(state_labels))
     for j, lab in enumerate(state_labels):
-        sysname, sig = lab.split("_", 1)
-        base, idx = sig[:-1].split("[")
-        idx = int(idx)
-        if sysname == "gyro" and base in ("x_p", "x_v"):
-            out[j] = getattr(res, base)[k, idx]
-        elif sysname == "dsc" and base == "abar":
-            out[j] = res.abar[k, idx]
-        elif sysname == "est" and base == "W":
-            out[j] = res.est_state[k, idx, 0]
-        elif sysname == "est" and base in ("w1", "w2"):
-            out[j] = res.est_state[k, int(base[1]) - 1, idx]
-        else:
-            raise ValidationError("state_labels", lab, "a state of the gyro, dsc or est block")
+        if lab in res.state_labels:
+            out[j] = res.states[k, res.state_labels.index(lab)]
+            continue
+        cands = [lab[m + 1:] for m in range(len(lab)) if lab[m] == "_"]
+        hits = [c for c in cands if list(res.state_names).count(c) == 1]
+        if not hits:
+            raise ValidationError("state_labels", lab, f"a state of the run {list(res.state_labels)}")
+        out[j] = res.states[k, list(res.state_names).index(hits[0])]
     return out
 
 

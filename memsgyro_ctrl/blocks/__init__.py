@@ -1,20 +1,24 @@
-"""The blocks of the closed loop, each a factory returning a ``control.NonlinearIOSystem``.
+"""The blocks of the closed loop, each a factory returning a :class:`~memsgyro_ctrl.KernelBlock`.
 
-Every factory takes a :class:`~memsgyro_ctrl.Config` and a ``name``; signal names come from
-:mod:`memsgyro_ctrl.signals`. The equations are the kernels' (:mod:`memsgyro_ctrl.kernels`).
+A :class:`~memsgyro_ctrl.KernelBlock` is an ordinary ``control.NonlinearIOSystem`` that also
+carries its numba kernels and its parameter record, so the compiler (:func:`memsgyro_ctrl.compile`)
+can fuse a diagram of them. Every factory takes a :class:`~memsgyro_ctrl.Config` and a ``name``;
+signal names come from :mod:`memsgyro_ctrl.signals`. The equations are the kernels'
+(:mod:`memsgyro_ctrl.kernels`).
 """
 
 from .dsc import dsc_filter
 from .estimators import mlp_estimator, rbf_estimator
 from .gyroscope import gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
-from .ppc import ppc
+from .ppc import funnel_monitor, ppc
 from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
 from .reference import reference
 
 __all__ = [
     "backstepping",
     "dsc_filter",
+    "funnel_monitor",
     "gyroscope",
     "gyroscope_linear",
     "log_quantizer",

@@ -1,65 +1,101 @@
-"""Neural estimators as python-control blocks: MLP (21)-(23) and RBFNN (10), (19).
+"""Neural estimators as blocks: MLP (21)-(23) and RBFNN (10), (19).
 
-Both have inputs ``x_p, x_v, e_v`` and output ``F_hat``: they are interchangeable.
+Both have inputs ``x_p, x_v, e_v`` and output ``F_hat``: they are interchangeable. Their output
+reads ``x_p, x_v`` only (``e_v`` drives the adaptation), so a law that uses ``F_hat`` and gives
+``e_v`` forms no algebraic loop with them.
 """
 
 from __future__ import annotations
 
-import control as ct
 import numpy as np
 
+from ..kernel_block import ParamLayout
+from ..kernels._jit import kernel
 from ..kernels.estimators import basis, basis_sq_norm, mlp_output, mlp_rate, rbf_output, rbf_rate
-from ..signals import E_V, F_HAT, X_P, X_V, vec
+from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
+from ._common import toolbox_block
+
+NAMES = ("centers", "width", "Gamma", "kappa")
 
 
-def estimator_params(cfg) -> dict:
+def layout(n: int) -> ParamLayout:
+    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), centers(2n)]``."""
+    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("centers", 2 * n))
+
+
+_L1 = layout(1)
+_N, _WIDTH, _GAMMA, _KAPPA, _CENTERS = _L1.n, _L1.width, _L1.Gamma, _L1.kappa, _L1.centers
+
+
+def pack(cfg) -> np.ndarray:
     e = cfg.estimator
-    return {"centers": np.asarray(e.centers, float), "width": float(e.width),
-            "Gamma": np.asarray(e.Gamma), "kappa": np.asarray(e.kappa)}
+    return layout(e.n_nodes).pack({"n": e.n_nodes, "width": e.width, "Gamma": e.Gamma, "kappa": e.kappa,
+                                   "centers": e.centers})
 
 
-def mlp_estimator(cfg, name: str = "est") -> ct.NonlinearIOSystem:
+@kernel
+def _centers(p):
+    n = int(p[_N])
+    return p[_CENTERS:_CENTERS + 2 * n].reshape((n, 2))
+
+
+@kernel
+def mlp_out(t, x, u, p, y):
+    """(22): ``F_hat_i = 0.5 W_i ||h(x_i)||^2``; also ``h_sq_i = ||h(x_i)||^2`` (11)."""
+    c = _centers(p)
+    for i in range(2):
+        hsq = basis_sq_norm(u[i], u[2 + i], c, p[_WIDTH])
+        y[i] = mlp_output(x[i], hsq)
+        y[2 + i] = hsq
+
+
+@kernel
+def mlp_rhs(t, x, u, p, y, dx):
+    """(23): ``W_i' = Gamma_i (e_v_i ||h||^2 - kappa_i W_i)``, ``||h||^2`` from the output."""
+    for i in range(2):
+        dx[i] = mlp_rate(x[i], u[4 + i], y[2 + i], p[_GAMMA + i], p[_KAPPA + i])
+
+
+def mlp_estimator(cfg, name: str = "est"):
     """MLP estimator: ``F_hat_i = 0.5 W_i ||h(x_i)||^2`` (22), ``W_i' = Gamma_i (e_v ||h||^2 - kappa_i W_i)`` (23).
 
-    Two states ``W[0], W[1]`` (one adapted number per axis), ``W(0) = 0``.
+    Two states ``W[0], W[1]`` (one adapted number per axis), ``W(0) = 0``. Outputs ``F_hat`` and
+    ``h_sq`` (``||h||^2``, computed once for both equations).
     """
-
-    def hsq(u, prm, i):
-        return basis_sq_norm(u[i], u[2 + i], prm["centers"], prm["width"])
-
-    def upd(t, x, u, prm):
-        return np.array([mlp_rate(x[i], u[4 + i], hsq(u, prm, i), prm["Gamma"][i], prm["kappa"][i]) for i in range(2)])
-
-    def out(t, x, u, prm):
-        return np.array([mlp_output(x[i], hsq(u, prm, i)) for i in range(2)])
-
-    return ct.nlsys(upd, out, inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT), states=vec("W"),
-                    params=estimator_params(cfg), name=name)
+    return toolbox_block(cfg, kind=f"mlp/{cfg.estimator.n_nodes}", names=NAMES, packer=pack, out=mlp_out,
+                         rhs=mlp_rhs, inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT) + vec(H_SQ),
+                         states=vec("W"), name=name, feedthrough=vec(X_P) + vec(X_V))
 
 
-def rbf_estimator(cfg, name: str = "est") -> ct.NonlinearIOSystem:
+@kernel
+def rbf_out(t, x, u, p, y):
+    """(10), (19): ``F_hat_i = w_i^T h(x_i)``."""
+    c = _centers(p)
+    n = c.shape[0]
+    h = np.empty(n)
+    for i in range(2):
+        basis(u[i], u[2 + i], c, p[_WIDTH], h)
+        y[i] = rbf_output(x[i * n:(i + 1) * n], h)
+
+
+@kernel
+def rbf_rhs(t, x, u, p, dx):
+    """RBFNN adaptation: ``w_i' = Gamma_i (e_v_i h(x_i) - kappa_i w_i)``."""
+    c = _centers(p)
+    n = c.shape[0]
+    h = np.empty(n)
+    for i in range(2):
+        basis(u[i], u[2 + i], c, p[_WIDTH], h)
+        rbf_rate(x[i * n:(i + 1) * n], u[4 + i], h, p[_GAMMA + i], p[_KAPPA + i], dx[i * n:(i + 1) * n])
+
+
+def rbf_estimator(cfg, name: str = "est"):
     """RBFNN estimator: ``F_hat_i = w_i^T h(x_i)``, ``w_i' = Gamma_i (e_v h - kappa_i w_i)``.
 
     ``2 n`` states ``w1[j], w2[j]`` (every weight adapted), ``w(0) = 0``.
     """
     n = cfg.estimator.n_nodes
-
-    def upd(t, x, u, prm):
-        dx = np.empty(2 * n)
-        h = np.empty(n)
-        for i in range(2):
-            basis(u[i], u[2 + i], prm["centers"], prm["width"], h)
-            rbf_rate(x[i * n:(i + 1) * n], u[4 + i], h, prm["Gamma"][i], prm["kappa"][i], dx[i * n:(i + 1) * n])
-        return dx
-
-    def out(t, x, u, prm):
-        h = np.empty(n)
-        y = np.empty(2)
-        for i in range(2):
-            basis(u[i], u[2 + i], prm["centers"], prm["width"], h)
-            y[i] = rbf_output(x[i * n:(i + 1) * n], h)
-        return y
-
     states = [f"w1[{j}]" for j in range(n)] + [f"w2[{j}]" for j in range(n)]
-    return ct.nlsys(upd, out, inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT), states=states,
-                    params=estimator_params(cfg), name=name)
+    return toolbox_block(cfg, kind=f"rbf/{n}", names=NAMES, packer=pack, out=rbf_out, rhs=rbf_rhs,
+                         inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT), states=states, name=name,
+                         feedthrough=vec(X_P) + vec(X_V))

@@ -1,78 +1,109 @@
-"""The gyroscope (1)-(4) as a python-control block."""
+"""The gyroscope (1)-(4) as a block."""
 
 from __future__ import annotations
 
 import control as ct
 import numpy as np
 
-from ..kernels.plant import disturbance, lumped_disturbance, velocity_rate
+from ..kernel_block import ParamLayout
+from ..kernels._jit import kernel
+from ..kernels.plant import disturbance as _xi, lumped_disturbance, velocity_rate
 from ..signals import U_Q, X_P, X_V, XI, F, vec
-from ._common import check_choice
+from ._common import check_choice, toolbox_block
+
+#: Flat names the gyroscope reads (plant (2)-(3) and disturbance (60)).
+NAMES = ("K", "D", "Omega_z", "dist_cos_amp", "dist_cos_freq", "dist_sin_amp", "dist_sin_freq")
+LAYOUT = ParamLayout(("K", 4), ("D", 4), ("Omega_z", 1), ("dist_cos_amp", 2), ("dist_cos_freq", 2),
+                     ("dist_sin_amp", 2), ("dist_sin_freq", 2))
+_K, _D, _OM = LAYOUT.K, LAYOUT.D, LAYOUT.Omega_z
+_DCA, _DCF, _DSA, _DSF = LAYOUT.dist_cos_amp, LAYOUT.dist_cos_freq, LAYOUT.dist_sin_amp, LAYOUT.dist_sin_freq
 
 
-def plant_params(cfg) -> dict:
+def pack(cfg) -> np.ndarray:
     p, d = cfg.plant, cfg.disturbance
-    return {
-        "K": np.asarray(p.K, float), "D": np.asarray(p.D, float), "Omega_z": float(p.Omega_z),
-        "dist_cos_amp": np.asarray(d.cos_amp), "dist_cos_freq": np.asarray(d.cos_freq),
-        "dist_sin_amp": np.asarray(d.sin_amp), "dist_sin_freq": np.asarray(d.sin_freq),
-    }
+    return LAYOUT.pack({"K": p.K, "D": p.D, "Omega_z": p.Omega_z, "dist_cos_amp": d.cos_amp,
+                        "dist_cos_freq": d.cos_freq, "dist_sin_amp": d.sin_amp, "dist_sin_freq": d.sin_freq})
 
 
-def _xi(t, prm):
-    return (
-        disturbance(t, prm["dist_cos_amp"][0], prm["dist_cos_freq"][0], prm["dist_sin_amp"][0], prm["dist_sin_freq"][0]),
-        disturbance(t, prm["dist_cos_amp"][1], prm["dist_cos_freq"][1], prm["dist_sin_amp"][1], prm["dist_sin_freq"][1]),
-    )
+def x0_of(cfg) -> np.ndarray:
+    return np.array([*cfg.plant.x_p0, *cfg.plant.x_v0], dtype=float)
 
 
-def _F(x, xi, prm):
-    K, D = prm["K"], prm["D"]
-    return lumped_disturbance(x[0], x[1], x[2], x[3], K[0, 0], K[0, 1], K[1, 0], K[1, 1],
-                              D[0, 0], D[0, 1], D[1, 0], D[1, 1], prm["Omega_z"], xi[0], xi[1])
+@kernel
+def _lumped(x, p, xi0, xi1):
+    return lumped_disturbance(x[0], x[1], x[2], x[3], p[_K], p[_K + 1], p[_K + 2], p[_K + 3], p[_D], p[_D + 1],
+                              p[_D + 2], p[_D + 3], p[_OM], xi0, xi1)  # (2)
 
 
-def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro") -> ct.NonlinearIOSystem:
+@kernel
+def _xi_internal(t, p):
+    return (_xi(t, p[_DCA], p[_DCF], p[_DSA], p[_DSF]),  # (60)
+            _xi(t, p[_DCA + 1], p[_DCF + 1], p[_DSA + 1], p[_DSF + 1]))
+
+
+@kernel
+def out_internal(t, x, u, p, y):
+    """Outputs ``x_p, x_v, F, xi`` with the disturbance (60) inside."""
+    xi0, xi1 = _xi_internal(t, p)
+    F1, F2 = _lumped(x, p, xi0, xi1)
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5], y[6], y[7] = F1, F2, xi0, xi1
+
+
+@kernel
+def plant_rhs(t, x, u, p, y, dx):
+    """(4): ``x_p' = x_v``, ``x_v' = Q(u) + F``, with F the output of the same evaluation."""
+    dx[0] = x[2]
+    dx[1] = x[3]
+    dx[2] = velocity_rate(u[0], y[4])
+    dx[3] = velocity_rate(u[1], y[5])
+
+
+@kernel
+def out_input(t, x, u, p, y):
+    """Outputs ``x_p, x_v, F`` with the disturbance an input ``xi`` (u[2], u[3])."""
+    F1, F2 = _lumped(x, p, u[2], u[3])
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5] = F1, F2
+
+
+@kernel
+def out_none(t, x, u, p, y):
+    """Outputs ``x_p, x_v, F`` with no external disturbance."""
+    F1, F2 = _lumped(x, p, 0.0, 0.0)
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5] = F1, F2
+
+
+def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro"):
     """The MEMS gyroscope (4): ``x_p' = x_v``, ``x_v' = Q(u) + F`` with F of (2).
 
     Parameters
     ----------
     cfg : Config
     disturbance : {"internal", "input", "none"}
-        ``"internal"``: xi(t) of (60) inside the block (the paper's setting); ``"input"``: xi
-        is an input signal ``xi[0], xi[1]`` (for linearisation and custom disturbances);
-        ``"none"``: xi = 0.
+        ``"internal"``: xi(t) of (60) inside the block (the paper's setting), also an output;
+        ``"input"``: xi is an input signal ``xi[0], xi[1]`` (for linearisation and custom
+        disturbances); ``"none"``: xi = 0.
     name : str
 
     Returns
     -------
-    control.NonlinearIOSystem
-        States ``x_p[0..1], x_v[0..1]``; inputs ``u_q[0..1]`` (and ``xi[0..1]``);
-        outputs ``x_p, x_v`` and the lumped disturbance ``F`` (2).
+    KernelBlock
+        States ``x_p[0..1], x_v[0..1]`` (initial value ``x_p0, x_v0``); inputs ``u_q`` (and ``xi``);
+        outputs ``x_p, x_v``, the lumped disturbance ``F`` (2) and, with the internal disturbance,
+        ``xi`` (60). The output depends on the state only (and on ``xi`` when it is an input).
     """
     check_choice("disturbance", disturbance, ("internal", "input", "none"))
-    nu = 4 if disturbance == "input" else 2
-
-    def xi_of(t, u, prm):
-        if disturbance == "internal":
-            return _xi(t, prm)
-        if disturbance == "input":
-            return u[2], u[3]
-        return 0.0, 0.0
-
-    def upd(t, x, u, prm):
-        F1, F2 = _F(x, xi_of(t, u, prm), prm)
-        return np.array([x[2], x[3], velocity_rate(u[0], F1), velocity_rate(u[1], F2)])
-
-    def out(t, x, u, prm):
-        F1, F2 = _F(x, xi_of(t, u, prm), prm)
-        return np.array([x[0], x[1], x[2], x[3], F1, F2])
-
-    inputs = vec(U_Q) + (vec(XI) if nu == 4 else [])
-    return ct.nlsys(
-        upd, out, inputs=inputs, outputs=vec(X_P) + vec(X_V) + vec(F),
-        states=vec(X_P) + vec(X_V), params=plant_params(cfg), name=name,
-    )
+    if disturbance == "internal":
+        out, rhs, inputs, outputs, ft = out_internal, plant_rhs, vec(U_Q), vec(X_P) + vec(X_V) + vec(F) + vec(XI), ()
+    elif disturbance == "input":
+        out, rhs, inputs, outputs, ft = out_input, plant_rhs, vec(U_Q) + vec(XI), vec(X_P) + vec(X_V) + vec(F), vec(XI)
+    else:
+        out, rhs, inputs, outputs, ft = out_none, plant_rhs, vec(U_Q), vec(X_P) + vec(X_V) + vec(F), ()
+    return toolbox_block(cfg, kind=f"gyroscope/{disturbance}", names=NAMES, packer=pack, out=out, rhs=rhs,
+                         inputs=inputs, outputs=outputs, states=vec(X_P) + vec(X_V), name=name, feedthrough=ft,
+                         x0_of=x0_of)
 
 
 def gyroscope_linear(cfg, name: str = "gyro_lin") -> ct.StateSpace:

@@ -1,35 +1,86 @@
-"""Prescribed performance block: funnel (14), transform (18), virtual control (26)."""
+"""Prescribed performance: the PPC block (12)-(18), (26) and the funnel monitor of the baseline."""
 
 from __future__ import annotations
 
-import control as ct
 import numpy as np
 
-from ..kernels.funnel import ppc as _ppc
+from ..kernel_block import ParamLayout
+from ..kernels._jit import kernel
+from ..kernels.funnel import performance, ppc as _ppc
 from ..signals import ALPHA, E_P, RHO, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
+from ._common import toolbox_block
+
+FUNNEL_NAMES = ("l", "rho_0", "rho_inf", "eps_up", "eps_lo")
+NAMES = FUNNEL_NAMES + ("k1",)
+LAYOUT = ParamLayout(("l", 2), ("rho_0", 2), ("rho_inf", 2), ("eps_up", 2), ("eps_lo", 2), ("k1", 2))
+_L, _RHO0, _RHOINF, _EPSUP, _EPSLO, _K1 = (LAYOUT.l, LAYOUT.rho_0, LAYOUT.rho_inf, LAYOUT.eps_up, LAYOUT.eps_lo,
+                                            LAYOUT.k1)
 
 
-def ppc_params(cfg) -> dict:
+def pack(cfg) -> np.ndarray:
     f = cfg.funnel
-    return {k: np.asarray(getattr(f, k)) for k in ("l", "rho_0", "rho_inf", "eps_up", "eps_lo")} | {
-        "k1": np.asarray(cfg.law.k1)
-    }
+    return LAYOUT.pack({"l": f.l, "rho_0": f.rho_0, "rho_inf": f.rho_inf, "eps_up": f.eps_up, "eps_lo": f.eps_lo,
+                        "k1": cfg.law.k1})
 
 
-def ppc(cfg, name: str = "ppc") -> ct.NonlinearIOSystem:
+def funnel_limits(p) -> dict:
+    """The funnel (13) on ``zeta = e_p/rho``: ``-eps_lo < zeta < eps_up`` on each axis."""
+    return {f"{ZETA}[{i}]": (-p[_EPSLO + i], p[_EPSUP + i]) for i in range(2)}
+
+
+@kernel
+def out(t, x, u, p, y):
+    """(12), (14), (18), (26) on both axes: ``e_p, rho, zeta, z, alpha``."""
+    for i in range(2):
+        e_p, rho, zeta, z, alpha = _ppc(t, u[i], u[2 + i], u[4 + i], p[_RHO0 + i], p[_RHOINF + i], p[_L + i],
+                                        p[_EPSLO + i], p[_EPSUP + i], p[_K1 + i])
+        y[i], y[2 + i], y[4 + i], y[6 + i], y[8 + i] = e_p, rho, zeta, z, alpha
+
+
+def ppc(cfg, name: str = "ppc"):
     """Funnel, error transform and virtual control, (12)-(18), (26).
 
-    Inputs ``x_p, x_pd, x_pd_dot``; outputs ``e_p, rho, zeta, z, alpha``. Outside the funnel
-    the transform is held at its guard (``kernels.funnel.ZETA_GUARD``) so that a solver's
-    trial stage stays finite; the simulation reports an accepted state outside the funnel
-    as :class:`~memsgyro_ctrl.FunnelViolation`.
+    Inputs ``x_p, x_pd, x_pd_dot``; outputs ``e_p, rho, zeta, z, alpha``. The block's limits are
+    the funnel (13): an accepted sample with ``zeta`` outside ``(-eps_lo, eps_up)`` stops the run
+    with :class:`~memsgyro_ctrl.FunnelViolation`. Outside the funnel the transform is held at its
+    guard (``kernels.funnel.ZETA_GUARD``) so that a solver's trial stage stays finite.
     """
+    return toolbox_block(cfg, kind="ppc", names=NAMES, packer=pack, out=out,
+                         inputs=vec(X_P) + vec(X_PD) + vec(X_PD_DOT),
+                         outputs=vec(E_P) + vec(RHO) + vec(ZETA) + vec(Z) + vec(ALPHA), name=name,
+                         limits=funnel_limits)
 
-    def out(t, x, u, prm):
-        r = [_ppc(t, u[i], u[2 + i], u[4 + i], prm["rho_0"][i], prm["rho_inf"][i], prm["l"][i],
-                  prm["eps_lo"][i], prm["eps_up"][i], prm["k1"][i]) for i in range(2)]
-        return np.array([r[0][0], r[1][0], r[0][1], r[1][1], r[0][2], r[1][2], r[0][3], r[1][3], r[0][4], r[1][4]])
 
-    return ct.nlsys(None, out, inputs=vec(X_P) + vec(X_PD) + vec(X_PD_DOT),
-                    outputs=vec(E_P) + vec(RHO) + vec(ZETA) + vec(Z) + vec(ALPHA),
-                    params=ppc_params(cfg), name=name)
+MONITOR_LAYOUT = ParamLayout(("l", 2), ("rho_0", 2), ("rho_inf", 2), ("eps_up", 2), ("eps_lo", 2))
+_ML, _MRHO0, _MRHOINF, _MEPSUP, _MEPSLO = (MONITOR_LAYOUT.l, MONITOR_LAYOUT.rho_0, MONITOR_LAYOUT.rho_inf,
+                                          MONITOR_LAYOUT.eps_up, MONITOR_LAYOUT.eps_lo)
+
+
+def pack_monitor(cfg) -> np.ndarray:
+    f = cfg.funnel
+    return MONITOR_LAYOUT.pack({"l": f.l, "rho_0": f.rho_0, "rho_inf": f.rho_inf, "eps_up": f.eps_up,
+                                "eps_lo": f.eps_lo})
+
+
+def monitor_limits(p) -> dict:
+    return {f"{ZETA}[{i}]": (-p[_MEPSLO + i], p[_MEPSUP + i]) for i in range(2)}
+
+
+@kernel
+def monitor_out(t, x, u, p, y):
+    """(14) and ``zeta = e_p/rho`` for a loop that does not use the funnel."""
+    for i in range(2):
+        rho = performance(t, p[_MRHO0 + i], p[_MRHOINF + i], p[_ML + i])[0]
+        y[i] = rho
+        y[2 + i] = u[i] / rho
+
+
+def funnel_monitor(cfg, name: str = "funnel"):
+    """The funnel (14) beside a loop that does not use it (the backstepping baseline).
+
+    Input ``e_p``; outputs ``rho`` and ``zeta = e_p/rho``. Its limits are measured (the funnel
+    margin of the run) but not enforced: leaving the funnel does not stop the run.
+    """
+    return toolbox_block(cfg, kind="funnel_monitor", names=FUNNEL_NAMES, packer=pack_monitor, out=monitor_out,
+                         inputs=vec(E_P), outputs=vec(RHO) + vec(ZETA), name=name, limits=monitor_limits,
+                         enforce_limits=False)

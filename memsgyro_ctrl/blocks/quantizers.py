@@ -1,44 +1,83 @@
-"""Quantizers as python-control blocks: logarithmic (5), uniform, and a pass-through."""
+"""Quantizers as blocks: logarithmic (5), uniform, and a pass-through."""
 
 from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 
+from ..kernel_block import ParamLayout
+from ..kernels._jit import kernel
 from ..kernels.quantizers import log_quantize, uniform_quantize
 from ..signals import U_Q, U, vec
+from ._common import toolbox_block
+
+LOG_NAMES = ("u_min", "level_ratio", "levels")
+LOG_LAYOUT = ParamLayout(("u_min", 2), ("level_ratio", 2), ("levels", 1))
+_UMIN, _LR, _LEVELS = LOG_LAYOUT.u_min, LOG_LAYOUT.level_ratio, LOG_LAYOUT.levels
 
 
-def quantizer_params(cfg) -> dict:
+def pack_log(cfg) -> np.ndarray:
     q = cfg.quantizer
-    return {"u_min": np.asarray(q.u_min), "level_ratio": np.asarray(q.level_ratio),
-            "levels": math.inf if q.levels is None else float(q.levels), "uq_step": np.asarray(q.uq_step)}
+    return LOG_LAYOUT.pack({"u_min": q.u_min, "level_ratio": q.level_ratio,
+                            "levels": math.inf if q.levels is None else float(q.levels)})
 
 
-def log_quantizer(cfg, name: str = "quant") -> ct.NonlinearIOSystem:
+@kernel
+def log_out(t, x, u, p, y):
+    """(5) on both axes (``levels = inf``: unbounded)."""
+    for i in range(2):
+        y[i] = log_quantize(u[i], p[_UMIN + i], p[_LR + i], p[_LEVELS])
+
+
+def log_quantizer(cfg, name: str = "quant"):
     """Logarithmic quantizer (5) on each axis: input ``u``, output ``u_q``.
 
     Levels ``u_r = d^(1-r) u_min``, r = 1..N; dead zone ``|u| <= u_min/(1+eta)``; above the
     top cell the output saturates at ``u_N`` (open choice E3); ``levels=None`` is unbounded.
     """
-
-    def out(t, x, u, prm):
-        return np.array([log_quantize(u[i], prm["u_min"][i], prm["level_ratio"][i], prm["levels"]) for i in range(2)])
-
-    return ct.nlsys(None, out, inputs=vec(U), outputs=vec(U_Q), params=quantizer_params(cfg), name=name)
+    return toolbox_block(cfg, kind="log_quantizer", names=LOG_NAMES, packer=pack_log, out=log_out, inputs=vec(U),
+                         outputs=vec(U_Q), name=name)
 
 
-def uniform_quantizer(cfg, name: str = "quant") -> ct.NonlinearIOSystem:
+UQ_NAMES = ("uq_step",)
+UQ_LAYOUT = ParamLayout(("uq_step", 2))
+_STEP = UQ_LAYOUT.uq_step
+
+
+def pack_uniform(cfg) -> np.ndarray:
+    return UQ_LAYOUT.pack({"uq_step": cfg.quantizer.uq_step})
+
+
+@kernel
+def uniform_out(t, x, u, p, y):
+    """Mid-tread uniform quantizer on both axes."""
+    for i in range(2):
+        y[i] = uniform_quantize(u[i], p[_STEP + i])
+
+
+def uniform_quantizer(cfg, name: str = "quant"):
     """Mid-tread uniform quantizer with step ``uq_step`` (the UQ the paper compares the LQ with)."""
-
-    def out(t, x, u, prm):
-        return np.array([uniform_quantize(u[i], prm["uq_step"][i]) for i in range(2)])
-
-    return ct.nlsys(None, out, inputs=vec(U), outputs=vec(U_Q), params=quantizer_params(cfg), name=name)
+    return toolbox_block(cfg, kind="uniform_quantizer", names=UQ_NAMES, packer=pack_uniform, out=uniform_out,
+                         inputs=vec(U), outputs=vec(U_Q), name=name)
 
 
-def no_quantizer(cfg=None, name: str = "quant") -> ct.NonlinearIOSystem:
+@kernel
+def pass_out(t, x, u, p, y):
+    """``u_q = u``."""
+    y[0] = u[0]
+    y[1] = u[1]
+
+
+def _pack_none(cfg) -> np.ndarray:
+    return np.zeros(0)
+
+
+def no_quantizer(cfg=None, name: str = "quant"):
     """Pass-through ``u_q = u`` (the loop free of the LQ, Table 2's "without LQ")."""
-    return ct.nlsys(None, lambda t, x, u, prm: np.asarray(u, float)[:2], inputs=vec(U), outputs=vec(U_Q), name=name)
+    if cfg is None:
+        from ..presets import paper
+
+        cfg = paper()
+    return toolbox_block(cfg, kind="no_quantizer", names=(), packer=_pack_none, out=pass_out, inputs=vec(U),
+                         outputs=vec(U_Q), name=name)

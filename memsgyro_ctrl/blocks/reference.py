@@ -1,21 +1,33 @@
-"""The reference trajectory (59) as a python-control block."""
+"""The reference trajectory (59) as a block."""
 
 from __future__ import annotations
 
-import control as ct
 import numpy as np
 
+from ..kernel_block import ParamLayout
+from ..kernels._jit import kernel
 from ..kernels.reference import reference as _reference
 from ..signals import X_PD, X_PD_DDOT, X_PD_DOT, vec
+from ._common import toolbox_block
+
+NAMES = ("ref_amp", "ref_freq")
+LAYOUT = ParamLayout(("ref_amp", 2), ("ref_freq", 2))
+_AMP, _FREQ = LAYOUT.ref_amp, LAYOUT.ref_freq
 
 
-def reference(cfg, name: str = "ref") -> ct.NonlinearIOSystem:
-    """Reference (59) ``x_pd = amp sin(freq t)``: outputs ``x_pd``, ``x_pd_dot``, ``x_pd_ddot``."""
+def pack(cfg) -> np.ndarray:
+    return LAYOUT.pack({"ref_amp": cfg.reference.amp, "ref_freq": cfg.reference.freq})
 
-    def out(t, x, u, prm):
-        a = [_reference(t, prm["ref_amp"][i], prm["ref_freq"][i]) for i in range(2)]
-        return np.array([a[0][0], a[1][0], a[0][1], a[1][1], a[0][2], a[1][2]])
 
-    return ct.nlsys(None, out, inputs=0, outputs=vec(X_PD) + vec(X_PD_DOT) + vec(X_PD_DDOT),
-                    params={"ref_amp": np.asarray(cfg.reference.amp), "ref_freq": np.asarray(cfg.reference.freq)},
-                    name=name)
+@kernel
+def out(t, x, u, p, y):
+    """(59): ``x_pd, x_pd', x_pd''`` of both axes."""
+    for i in range(2):
+        a, b, c = _reference(t, p[_AMP + i], p[_FREQ + i])
+        y[i], y[2 + i], y[4 + i] = a, b, c
+
+
+def reference(cfg, name: str = "ref"):
+    """Reference (59) ``x_pd = amp sin(freq t)``: outputs ``x_pd``, ``x_pd_dot``, ``x_pd_ddot``; no inputs."""
+    return toolbox_block(cfg, kind="reference/sine", names=NAMES, packer=pack, out=out, inputs=[],
+                         outputs=vec(X_PD) + vec(X_PD_DOT) + vec(X_PD_DDOT), name=name)

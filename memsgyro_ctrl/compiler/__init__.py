@@ -1,0 +1,559 @@
+"""The diagram compiler: one fused, numba-compiled step generated from a block diagram.
+
+:func:`compile` reads a ``control.InterconnectedSystem`` whose blocks are
+:class:`~memsgyro_ctrl.KernelBlock` s (the toolbox's or a user's own): its blocks, their
+kernels and the connection map python-control built. It orders the blocks by their direct
+feedthrough, reports an algebraic loop naming the blocks in it, and writes the source of one
+module: a function ``evaluate`` that calls every block's ``out`` in that order, gathering each
+block's inputs from the outputs they are wired to, and then every ``rhs``; the RK4 time loops
+(``compiler/_loops.py``) around it. The module is cached on disk by the diagram's structure
+(the blocks' kernels and sizes, the wiring, the held signals), never by parameter values: a new
+parameter value never recompiles.
+
+Two modes share that one step (see :func:`memsgyro_ctrl.simulate`):
+
+- ``"continuous"``: classical RK4 with a fixed step over the whole diagram, every block at every stage;
+- ``"sampled"``: the held signals (by default every output named ``u_q[...]``, the quantizer's)
+  are computed at ``t_k = k dt`` and held over ``[t_k, t_k+1)`` while RK4 integrates the rest. A
+  block whose outputs are all held and which has no state is not evaluated at the inner stages.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+import threading
+
+import control as ct
+import numpy as np
+
+from ..errors import ValidationError
+from ..kernel_block import KernelBlock
+from . import _registry
+from ._loops import LOOPS
+
+__all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
+
+#: Bumped when the generated code changes shape (part of every structure key).
+CODEGEN_VERSION = 1
+
+
+class UncompilableBlockError(ValidationError):
+    """A block of the diagram carries no kernels (a plain python-control system)."""
+
+
+class AlgebraicLoopError(ValidationError):
+    """The diagram's direct feedthrough forms a cycle."""
+
+
+def cache_dir() -> str:
+    """Where generated modules (and numba's cache of them) live.
+
+    ``$MEMSGYRO_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/memsgyro_ctrl`` (``~/.cache/memsgyro_ctrl``);
+    a temporary directory if neither can be written.
+    """
+    base = os.environ.get("MEMSGYRO_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        base = os.path.join(xdg, "memsgyro_ctrl")
+    path = os.path.join(base, f"compiled-v{CODEGEN_VERSION}")
+    try:
+        os.makedirs(path, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=path, prefix=".probe-", delete=True)
+        probe.close()
+        return path
+    except OSError:
+        path = os.path.join(tempfile.gettempdir(), f"memsgyro_ctrl-compiled-v{CODEGEN_VERSION}-{os.getuid()}")
+        os.makedirs(path, exist_ok=True)
+        return path
+
+
+# ----------------------------------------------------------------------------- structure
+def _blocks(system) -> list:
+    if isinstance(system, KernelBlock):
+        raise ValidationError("system", system, "a diagram (control.interconnect of blocks), not a single block",
+                              hint="Wrap it: control.interconnect([blk], inplist=..., outlist=...).")
+    if not isinstance(system, ct.InterconnectedSystem):
+        raise ValidationError("system", type(system).__name__,
+                              "a control.InterconnectedSystem of KernelBlocks (e.g. mg.build_closed_loop(cfg))")
+    for b in system.syslist:
+        if not isinstance(b, KernelBlock):
+            kind = type(b).__name__
+            raise UncompilableBlockError(
+                f"block '{b.name}'", kind, "a KernelBlock (a block with numba kernels) to be compiled",
+                hint=f"Block '{b.name}' is a plain {kind} without kernels: run the diagram with engine='control' "
+                     "(python-control's solver), or make the block with mg.kernel_block(out, rhs, ...).")
+    if system.dt not in (0, None):
+        raise ValidationError("system.dt", system.dt, "0 (a continuous-time diagram)",
+                              hint="A sampled controller is simulated with mode='sampled' on a continuous diagram.")
+    return list(system.syslist)
+
+
+def _order(system, blocks) -> list[int]:
+    """Blocks in an order in which every feedthrough input is computed before it is read."""
+    nb = len(blocks)
+    out_owner = []
+    for bi, b in enumerate(blocks):
+        out_owner += [bi] * b.noutputs
+    deps = {bi: set() for bi in range(nb)}
+    via = {}
+    for bi, b in enumerate(blocks):
+        off = system.input_offset[bi]
+        for j in b.feedthrough:
+            for k in np.flatnonzero(system.connect_map[off + j]):
+                src = out_owner[k]
+                deps[bi].add(src)
+                via.setdefault((src, bi), b.input_labels[j])
+    order, done = [], set()
+    while len(order) < nb:
+        ready = [bi for bi in range(nb) if bi not in done and deps[bi] <= done]
+        if not ready:
+            cycle = _find_cycle({bi: deps[bi] - done for bi in range(nb) if bi not in done})
+            names = [blocks[bi].name for bi in cycle]
+            path = " -> ".join(f"{blocks[a].name} ({via[(a, b)]})" for a, b in zip(cycle, cycle[1:] + cycle[:1]))
+            raise AlgebraicLoopError(
+                "diagram", system.name, "free of algebraic loops",
+                hint=f"The blocks {names} form an algebraic loop through their direct feedthrough: {path}. "
+                     "Break it with a block whose output depends on its state only, or declare a block's "
+                     "feedthrough= inputs precisely.")
+        order.append(ready[0])
+        done.add(ready[0])
+    return order
+
+
+def _find_cycle(deps: dict) -> list[int]:
+    """One cycle of the dependency graph ``deps`` (node -> the nodes it needs), in flow order."""
+    for start in sorted(deps):
+        path, seen = [start], {start: 0}
+        node = start
+        while True:
+            nxt = sorted(d for d in deps[node] if d in deps)
+            if not nxt:
+                break
+            node = nxt[0]
+            if node in seen:
+                cyc = path[seen[node]:]
+                return cyc[::-1]  # deps point backwards along the flow
+            seen[node] = len(path)
+            path.append(node)
+    return sorted(deps)
+
+
+def _default_hold(system, blocks) -> tuple:
+    names = []
+    for b in blocks:
+        names += [f"{b.name}.{s}" for s in b.output_labels if s.startswith("u_q[")]
+    return tuple(names)
+
+
+def _resolve_signals(system, blocks, names, what: str) -> list[int]:
+    """Global output indices of signal names (bare ``u_q[0]`` when unique, or ``block.u_q[0]``)."""
+    qualified, bare = {}, {}
+    k = 0
+    for b in blocks:
+        for s in b.output_labels:
+            qualified[f"{b.name}.{s}"] = k
+            bare.setdefault(s, []).append(k)
+            k += 1
+    out = []
+    for n in names:
+        if n in qualified:
+            out.append(qualified[n])
+        elif n in bare and len(bare[n]) == 1:
+            out.append(bare[n][0])
+        elif n in bare:
+            raise ValidationError(what, n, "a signal name that one block outputs",
+                                  hint=f"Several blocks output '{n}': say which, as 'block.{n}'.")
+        else:
+            raise ValidationError(what, n, f"an output signal of the diagram {sorted(bare)[:30]}")
+    return out
+
+
+def _fmt(c: float) -> str:
+    return repr(float(c))
+
+
+def _gather(system, gi: int, nsub_out: int) -> str:
+    """The expression of subsystem input ``gi`` from the outputs ``Y`` and external inputs ``uext``."""
+    terms = []
+    for k in np.flatnonzero(system.connect_map[gi]):
+        terms.append((system.connect_map[gi, k], f"Y[{k}]"))
+    for m in np.flatnonzero(system.input_map[gi]):
+        terms.append((system.input_map[gi, m], f"uext[{m}]"))
+    if not terms:
+        return "0.0"
+    parts = []
+    for c, ref in terms:
+        if c == 1.0:
+            parts.append(ref)
+        elif c == -1.0:
+            parts.append(f"-{ref}")
+        else:
+            parts.append(f"{_fmt(c)} * {ref}")
+    expr = " + ".join(parts).replace("+ -", "- ")
+    return expr
+
+
+class _Plan:
+    """Everything the generated code depends on, computed once from the diagram."""
+
+    def __init__(self, system, hold):
+        blocks = _blocks(system)
+        self.blocks = blocks
+        self.order = _order(system, blocks)
+        self.nx = system.nstates
+        self.ny = sum(b.noutputs for b in blocks)
+        self.nu = sum(b.ninputs for b in blocks)
+        self.next = system.ninputs
+        self.p_off, off = [], 0
+        for b in blocks:
+            self.p_off.append(off)
+            off += len(b.record.pack())
+        self.np = off
+        hold = _default_hold(system, blocks) if hold is None else tuple(hold)
+        self.hold_names = hold
+        self.hold_idx = _resolve_signals(system, blocks, hold, "hold")
+        self.y_off = list(system.output_offset)
+        self.u_off = list(system.input_offset)
+        self.x_off = list(system.state_offset)
+        self.system = system
+
+    def key(self) -> str:
+        s = self.system
+        parts = [CODEGEN_VERSION, self.order, self.hold_idx, s.connect_map.tobytes(), s.input_map.tobytes(),
+                 s.connect_map.shape, s.input_map.shape]
+        parts += [b.structure_key() for b in self.blocks]
+        return hashlib.sha256(repr(parts).encode()).hexdigest()[:24]
+
+    # -- code --------------------------------------------------------------------------
+    def source(self, key: str) -> str:
+        s, blocks = self.system, self.blocks
+        held = set(self.hold_idx)
+        hslot = {k: m for m, k in enumerate(self.hold_idx)}
+        L = [f"# The compiled step of a memsgyro_ctrl diagram (structure {key}), generated by",
+             "# memsgyro_ctrl.compiler from the diagram's blocks and wiring. Regenerated, never edited.",
+             "import math", "", "import numba", "import numpy as np", "",
+             "from memsgyro_ctrl.compiler._registry import get as _get", "",
+             '_JIT = dict(cache=True, nogil=True, error_model="numpy")',
+             f"NX, NY, NU, NH = {self.nx}, {self.ny}, {self.nu}, {len(self.hold_idx)}", ""]
+        for bi, b in enumerate(blocks):
+            L.append(f"k{bi}_out = _get({key!r}, {bi}, 'out')  # block '{b.name}' ({b.kind})")
+            if b.rhs_kernel is not None:
+                L.append(f"k{bi}_rhs = _get({key!r}, {bi}, 'rhs')")
+            if b.init_kernel is not None:
+                L.append(f"k{bi}_init = _get({key!r}, {bi}, 'init')")
+
+        def sl(a, n):
+            return f"{a}:{a + n}"
+
+        def args(bi, b):
+            return (f"x[{sl(self.x_off[bi], b.nstates)}], U[{sl(self.u_off[bi], b.ninputs)}], "
+                    f"P[{sl(self.p_off[bi], len(b.record.pack()))}]")
+
+        def gather(bi, b, locals_):
+            out = []
+            for j in locals_:
+                gi = self.u_off[bi] + j
+                out.append(f"U[{gi}] = {_gather(s, gi, self.ny)}")
+            return out
+
+        # evaluate
+        E = ["", "", '@numba.njit(inline="always", **_JIT)', "def evaluate(t, x, P, uext, dx, Y, U, hold, hbuf):"]
+        gathered = {bi: set() for bi in range(len(blocks))}
+        for bi in self.order:
+            b = blocks[bi]
+            E.append(f"    # {b.name} ({b.kind})")
+            outs = range(self.y_off[bi], self.y_off[bi] + b.noutputs)
+            held_here = [k for k in outs if k in held]
+            ysl = f"Y[{sl(self.y_off[bi], b.noutputs)}]"
+            body = gather(bi, b, b.feedthrough) + [f"k{bi}_out(t, {args(bi, b)}, {ysl})"]
+            gathered[bi] |= set(b.feedthrough)
+            if held_here and len(held_here) == b.noutputs and b.nstates == 0:
+                E.append("    if not hold:")
+                E += ["        " + line for line in body]
+                E.append("    else:")
+                E += [f"        Y[{k}] = hbuf[{hslot[k]}]" for k in held_here]
+            else:
+                E += ["    " + line for line in body]
+                if held_here:
+                    E.append("    if hold:")
+                    E += [f"        Y[{k}] = hbuf[{hslot[k]}]" for k in held_here]
+        for bi, b in enumerate(blocks):
+            if b.nstates == 0:
+                continue
+            rest = [j for j in range(b.ninputs) if j not in gathered[bi]]
+            E.append(f"    # {b.name}: state derivative")
+            E += ["    " + line for line in gather(bi, b, rest)]
+            dsl = f"dx[{sl(self.x_off[bi], b.nstates)}]"
+            if b.rhs_reads_outputs:
+                E.append(f"    k{bi}_rhs(t, {args(bi, b)}, Y[{sl(self.y_off[bi], b.noutputs)}], {dsl})")
+            else:
+                E.append(f"    k{bi}_rhs(t, {args(bi, b)}, {dsl})")
+        if len(E) == 4:
+            E.append("    pass")
+        L += E
+        # capture
+        L += ["", "", '@numba.njit(inline="always", **_JIT)', "def capture(Y, hbuf):"]
+        L += [f"    hbuf[{m}] = Y[{k}]" for m, k in enumerate(self.hold_idx)] or ["    pass"]
+        # initialize: every output, then every input, then the init kernels
+        L += ["", "", "@numba.njit(**_JIT)", "def initialize(t, x, P, uext):",
+              "    Y = np.zeros(NY)", "    U = np.zeros(NU)", "    dx = np.zeros(NX)",
+              "    hbuf = np.zeros(max(NH, 1))", "    evaluate(t, x, P, uext, dx, Y, U, False, hbuf)"]
+        n_init = 0
+        for bi, b in enumerate(blocks):
+            if b.init_kernel is None:
+                continue
+            n_init += 1
+            L += ["    " + line for line in gather(bi, b, range(b.ninputs))]
+            L.append(f"    k{bi}_init(t, U[{sl(self.u_off[bi], b.ninputs)}], "
+                     f"P[{sl(self.p_off[bi], len(b.record.pack()))}], x[{sl(self.x_off[bi], b.nstates)}])")
+        L.append("    return Y")
+        L.append(LOOPS)
+        return "\n".join(L) + "\n"
+
+
+# ----------------------------------------------------------------------------- the compiled diagram
+class CompiledDiagram:
+    """A diagram compiled into one step: what :func:`memsgyro_ctrl.simulate` runs.
+
+    Attributes
+    ----------
+    system : control.InterconnectedSystem
+        The diagram it was compiled from.
+    key : str
+        Its structure key (the name of the generated module and of its cache).
+    state_labels : list of str
+        python-control's state labels of the diagram, in the state vector's order.
+    state_names : list of str
+        The blocks' own state names (``x_p[0]``, ``W[1]`` ...), the same order.
+    signal_labels : list of str
+        ``block.signal`` for every block output, in the order of the engine's signal vector.
+    signal_names : list of str
+        The bare signal name where one block outputs it, else ``block.signal``.
+    hold : tuple of str
+        The signals held over each sample in ``mode="sampled"``.
+    """
+
+    def __init__(self, plan: _Plan, key: str, module):
+        self.plan = plan
+        self.key = key
+        self.module = module
+        self.system = plan.system
+        blocks = plan.blocks
+        self.blocks = blocks
+        self.state_labels = list(self.system.state_labels)
+        self.state_names = [s for b in blocks for s in b.state_labels]
+        self.signal_labels = [f"{b.name}.{s}" for b in blocks for s in b.output_labels]
+        bare = [s for b in blocks for s in b.output_labels]
+        counts = {s: bare.count(s) for s in bare}
+        self.signal_names = [s if counts[s] == 1 else q for s, q in zip(bare, self.signal_labels)]
+        self.hold = tuple(self.signal_names[k] for k in plan.hold_idx)
+        self.nx, self.ny, self.np = plan.nx, plan.ny, plan.np
+        self.ninputs = plan.next
+        self.block_order = [blocks[i].name for i in plan.order]
+
+    def __repr__(self):
+        return (f"<CompiledDiagram {self.system.name!r}: {len(self.blocks)} blocks in order {self.block_order}, "
+                f"{self.nx} states, {self.ny} signals, hold={list(self.hold)}, key={self.key}>")
+
+    # -- parameters ----------------------------------------------------------------------
+    def pack(self, params: dict | None = None) -> np.ndarray:
+        """The parameter vector ``P`` as python-control would see the diagram's parameters.
+
+        Each block gets its own ``params`` updated by the diagram's ``params`` and then by
+        ``params`` (python-control's order of precedence), through the block's record.
+        """
+        if params is not None and not isinstance(params, dict):
+            raise ValidationError("params", params, "a dict of parameter names to values, or None")
+        parts = []
+        glob = self.system.params
+        for b in self.blocks:
+            eff = dict(b.params)
+            eff.update(glob)
+            if params:
+                eff.update(params)
+            parts.append(b.record.pack(eff))
+        if params:
+            known = {n for b in self.blocks for n in b.record.names}
+            unknown = sorted(set(params) - known)
+            if unknown:
+                raise ValidationError("params", unknown[0], f"a parameter of one of the blocks {sorted(known)}")
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def pack_config(self, cfg) -> np.ndarray:
+        """``P`` of another configuration: the toolbox's blocks read ``cfg``, a user's blocks keep theirs."""
+        parts = []
+        for b in self.blocks:
+            rec = b.record
+            parts.append(rec.pack_config(cfg) if hasattr(rec, "pack_config") else rec.pack())
+        P = np.concatenate(parts) if parts else np.zeros(0)
+        if P.size != self.np:
+            raise ValidationError("cfg", getattr(cfg, "name", cfg), f"a configuration of this diagram's structure "
+                                  f"({self.np} parameters, got {P.size})",
+                                  hint="A batch runs one structure: every configuration must have the same n_nodes.")
+        return P
+
+    def limits(self, P: np.ndarray):
+        """``(signal index, lo, hi, enforced)`` arrays of every limited output for ``P``."""
+        idx, lo, hi, on = [], [], [], []
+        for bi, b in enumerate(self.blocks):
+            p = P[self.plan.p_off[bi]:self.plan.p_off[bi] + len(b.record.pack())]
+            i, a, c = b.limit_arrays(p)
+            idx += list(i + self.plan.y_off[bi])
+            lo += list(a)
+            hi += list(c)
+            on += [b.enforce_limits] * len(i)
+        return (np.array(idx, np.int64), np.array(lo, float), np.array(hi, float), np.array(on, np.bool_))
+
+    def x0(self, P: np.ndarray | None = None, t0: float = 0.0, cfg=None, x0=None) -> np.ndarray:
+        """The initial state: each block's ``x0`` (of ``cfg`` for the toolbox's blocks when given),
+        then the blocks' ``init`` kernels (``abar(0) = alpha(0)``) at ``t0``."""
+        P = self.pack() if P is None else P
+        if x0 is None:
+            parts = []
+            for b in self.blocks:
+                if cfg is not None and getattr(b, "x0_of", None) is not None:
+                    parts.append(b.x0_of(cfg))
+                else:
+                    parts.append(b.x0_default)
+            x = np.concatenate(parts) if parts else np.zeros(0)
+        else:
+            x = _state_vector(self, x0)
+        x = np.ascontiguousarray(x, dtype=float).copy()
+        self.module.initialize(float(t0), x, P, np.zeros(max(self.ninputs, 0)))
+        return x
+
+    # -- evaluation ------------------------------------------------------------------------
+    def rhs(self, t: float, x, P: np.ndarray | None = None, u=None) -> np.ndarray:
+        """The diagram's state derivative at ``(t, x)`` (python-control's ``sys._rhs``)."""
+        return self._eval(t, x, P, u)[0]
+
+    def signals(self, t: float, x, P: np.ndarray | None = None, u=None) -> np.ndarray:
+        """Every block output at ``(t, x)``, in the order of :attr:`signal_labels`."""
+        return self._eval(t, x, P, u)[1]
+
+    def _eval(self, t, x, P, u):
+        P = self.pack() if P is None else P
+        x = np.ascontiguousarray(x, dtype=float).reshape(-1)
+        if x.size != self.nx:
+            raise ValidationError("x", f"array of {x.size}", f"{self.nx} states")
+        uext = np.zeros(self.ninputs) if u is None else np.ascontiguousarray(u, dtype=float).reshape(-1)
+        return self.module.rhs(float(t), x, P, uext)
+
+    def signal_index(self, names) -> list[int]:
+        """Indices of signals in the engine's signal vector."""
+        return _resolve_signals(self.system, self.blocks, names, "signal")
+
+
+def _state_vector(cd: CompiledDiagram, x0) -> np.ndarray:
+    if isinstance(x0, dict):
+        x = np.concatenate([b.x0_default for b in cd.blocks]) if cd.blocks else np.zeros(0)
+        for name, v in x0.items():
+            if name in cd.state_labels:
+                x[cd.state_labels.index(name)] = float(v)
+            elif cd.state_names.count(name) == 1:
+                x[cd.state_names.index(name)] = float(v)
+            else:
+                raise ValidationError("x0", name, f"a state name of the diagram {cd.state_names}")
+        return x
+    x = np.asarray(x0, dtype=float).reshape(-1)
+    if x.size != cd.nx:
+        raise ValidationError("x0", f"array of {x.size}", f"{cd.nx} numbers in the order of state_labels")
+    return x
+
+
+# ----------------------------------------------------------------------------- compile
+_COMPILED: dict[str, CompiledDiagram] = {}
+_LOCK = threading.Lock()
+
+
+def compile(system, *, hold=None) -> CompiledDiagram:  # noqa: A001 - the toolbox's verb
+    """Compile a diagram of kernel blocks into one fused step.
+
+    Parameters
+    ----------
+    system : control.InterconnectedSystem
+        A diagram whose blocks are :class:`~memsgyro_ctrl.KernelBlock` s, e.g.
+        :func:`memsgyro_ctrl.build_closed_loop` or ``control.interconnect`` of blocks made with
+        :func:`memsgyro_ctrl.kernel_block`.
+    hold : sequence of str, optional
+        Signals held over each sample in ``mode="sampled"`` (bare names, or ``block.signal``);
+        default every output named ``u_q[...]`` (the quantizer's).
+
+    Returns
+    -------
+    CompiledDiagram
+
+    Raises
+    ------
+    UncompilableBlockError
+        A block carries no kernels (its name is in the message; ``engine="control"`` runs it).
+    AlgebraicLoopError
+        The blocks' direct feedthrough forms a cycle (the blocks are named).
+
+    Notes
+    -----
+    The generated module lives in :func:`cache_dir` under its structure key, with numba's cache
+    beside it: compiling the same structure again, in this process or another, loads it. The
+    module's text is regenerated and compared before it is imported, so nothing but the code this
+    function writes is ever run.
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> cd = mg.compile(mg.build_closed_loop(mg.presets.paper()))
+    >>> cd.block_order
+    ['gyro', 'ref', 'ppc', 'dsc', 'est', 'law', 'quant']
+    """
+    plan = _Plan(system, hold)
+    key = plan.key()
+    with _LOCK:
+        cd = _COMPILED.get(key)
+        if cd is not None:
+            if cd.system is system:
+                return cd
+            out = CompiledDiagram(plan, key, cd.module)
+            return out
+        kernels = {}
+        for bi, b in enumerate(plan.blocks):
+            kernels[(bi, "out")] = b.out_kernel
+            if b.rhs_kernel is not None:
+                kernels[(bi, "rhs")] = b.rhs_kernel
+            if b.init_kernel is not None:
+                kernels[(bi, "init")] = b.init_kernel
+        _registry.register(key, kernels)
+        module = _load(key, plan.source(key))
+        cd = CompiledDiagram(plan, key, module)
+        _COMPILED[key] = cd
+        return cd
+
+
+def _load(key: str, src: str):
+    d = cache_dir()
+    path = os.path.join(d, f"step_{key}.py")
+    current = None
+    try:
+        with open(path, encoding="utf-8") as fh:
+            current = fh.read()
+    except OSError:
+        pass
+    if current != src:
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=f".step_{key}-", suffix=".py")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(src)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    modname = f"memsgyro_ctrl_compiled_{key}"
+    spec = importlib.util.spec_from_file_location(modname, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = module
+    spec.loader.exec_module(module)
+    return module

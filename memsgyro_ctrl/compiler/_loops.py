@@ -1,0 +1,199 @@
+"""The time loops of a compiled diagram, as source text appended to each generated module.
+
+They call the module's generated ``evaluate`` (every block's ``out`` in feedthrough order, then
+every ``rhs``), ``capture`` (copy the held signals) and the sizes ``NX, NY, NU, NH``:
+
+- ``advance``: stages 2-4 of classical RK4 from ``(t, x)`` whose first stage is evaluated, and the
+  update of ``x`` in place. With ``hold`` the held signals keep the values captured at ``t``.
+- ``check``: the status of an accepted point (non-finite state or signal, divergence, a limit).
+- ``run_one`` / ``run_metrics``: one scenario, recording every ``stride``-th point, or only the
+  figures of merit; ``run_batch`` / ``run_batch_metrics``: over a leading batch axis on threads.
+
+Status codes: 0 ok, 1 limit (funnel), 2 non-finite, 3 diverged. ``where`` is a state index
+(``0 <= where < NX``), ``NX + j`` for signal j, or the limit's index for status 1.
+"""
+
+LOOPS = r'''
+@numba.njit(inline="always", **_JIT)
+def advance(t, dt, x, P, uext, hold, hbuf, k1, k2, k3, k4, xs, Y, U):
+    for j in range(NX):
+        xs[j] = x[j] + 0.5 * dt * k1[j]
+    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, hold, hbuf)
+    for j in range(NX):
+        xs[j] = x[j] + 0.5 * dt * k2[j]
+    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, hold, hbuf)
+    for j in range(NX):
+        xs[j] = x[j] + dt * k3[j]
+    evaluate(t + dt, xs, P, uext, k4, Y, U, hold, hbuf)
+    for j in range(NX):
+        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+
+
+@numba.njit(**_JIT)
+def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
+    for j in range(NX):
+        if not math.isfinite(x[j]):
+            return 2, j, x[j]
+        if abs(x[j]) > bound:
+            return 3, j, x[j]
+    for j in range(NY):
+        if not math.isfinite(Y[j]):
+            return 2, NX + j, Y[j]
+    for m in range(mon_idx.shape[0]):
+        if mon_on[m]:
+            v = Y[mon_idx[m]]
+            if not (v > mon_lo[m] and v < mon_hi[m]):
+                return 1, m, v
+    return 0, 0, 0.0
+
+
+@numba.njit(**_JIT)
+def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+            out_x, out_y, info):
+    x = x0.copy()
+    xs = np.empty(NX)
+    k1 = np.empty(NX)
+    k2 = np.empty(NX)
+    k3 = np.empty(NX)
+    k4 = np.empty(NX)
+    Y = np.zeros(NY)
+    U = np.zeros(NU)
+    hbuf = np.zeros(max(NH, 1))
+    rec = 0
+    for k in range(n_steps + 1):
+        t = t0 + k * dt
+        evaluate(t, x, P, uext, k1, Y, U, False, hbuf)
+        status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
+        if status != 0 or k % stride == 0 or k == n_steps:
+            out_x[rec, :] = x
+            out_y[rec, :] = Y
+            rec += 1
+        if status != 0:
+            info[0] = status
+            info[1] = k
+            info[2] = where
+            info[3] = val
+            info[5] = rec
+            return
+        if k == n_steps:
+            break
+        if sampled:
+            capture(Y, hbuf)
+        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
+    info[0] = 0
+    info[1] = -1
+    info[5] = rec
+
+
+@numba.njit(**_JIT)
+def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+                trans_idx, acc_idx, peak_idx, out):
+    x = x0.copy()
+    xs = np.empty(NX)
+    k1 = np.empty(NX)
+    k2 = np.empty(NX)
+    k3 = np.empty(NX)
+    k4 = np.empty(NX)
+    Y = np.zeros(NY)
+    U = np.zeros(NU)
+    hbuf = np.zeros(max(NH, 1))
+    na = acc_idx.shape[0]
+    nt = trans_idx.shape[0]
+    nm = mon_idx.shape[0]
+    npk = peak_idx.shape[0]
+    cnt = 0
+    mean = np.zeros(na)
+    m2 = np.zeros(na)
+    emax = np.zeros(na)
+    margin = np.full(nm, np.inf)
+    peak = np.zeros(npk)
+    prev = np.zeros(nt)
+    trans = np.zeros(nt)
+    status = 0
+    where = 0
+    val = 0.0
+    k_last = n_steps
+    for k in range(n_steps + 1):
+        t = t0 + k * dt
+        evaluate(t, x, P, uext, k1, Y, U, False, hbuf)
+        steady = t >= t_from - 1e-12
+        if steady:
+            cnt += 1
+        for m in range(nm):
+            v = Y[mon_idx[m]]
+            mg = min(mon_hi[m] - v, v - mon_lo[m])
+            if not mg >= margin[m]:  # NaN propagates
+                margin[m] = mg
+        for m in range(npk):
+            au = abs(Y[peak_idx[m]])
+            if not au <= peak[m]:
+                peak[m] = au
+        if steady:
+            for m in range(na):
+                e = Y[acc_idx[m]]
+                d = e - mean[m]
+                mean[m] += d / cnt
+                m2[m] += d * (e - mean[m])
+                if not abs(e) <= emax[m]:
+                    emax[m] = abs(e)
+        status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
+        if status != 0:
+            k_last = k
+            break
+        if k == n_steps:
+            break
+        for m in range(nt):
+            q = Y[trans_idx[m]]
+            if k == 0 or q != prev[m]:
+                trans[m] += 1.0
+            prev[m] = q
+        if sampled:
+            capture(Y, hbuf)
+        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
+    out[0] = status
+    out[1] = k_last if status != 0 else -1
+    out[2] = where
+    out[3] = val
+    out[4] = k_last + 1
+    out[5] = cnt
+    o = 6
+    for m in range(nt):
+        # a run stopped at its first sample: that sample, as metrics.transmissions counts it
+        out[o + m] = trans[m] if k_last > 0 else 1.0
+    o += nt
+    for m in range(na):
+        out[o + m] = math.sqrt(m2[m] / cnt) if cnt > 0 else np.nan
+        out[o + na + m] = emax[m] if cnt > 0 else np.nan
+    o += 2 * na
+    for m in range(nm):
+        out[o + m] = margin[m]
+    o += nm
+    for m in range(npk):
+        out[o + m] = peak[m]
+
+
+@numba.njit(parallel=True, **_JIT)
+def run_batch(X0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+              out_x, out_y, info):
+    for b in numba.prange(P.shape[0]):
+        run_one(X0[b], P[b], uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo[b], mon_hi[b], mon_on,
+                out_x[b], out_y[b], info[b])
+
+
+@numba.njit(parallel=True, **_JIT)
+def run_batch_metrics(X0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+                      trans_idx, acc_idx, peak_idx, out):
+    for b in numba.prange(P.shape[0]):
+        run_metrics(X0[b], P[b], uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo[b], mon_hi[b],
+                    mon_on, trans_idx, acc_idx, peak_idx, out[b])
+
+
+@numba.njit(**_JIT)
+def rhs(t, x, P, uext):
+    dx = np.zeros(NX)
+    Y = np.zeros(NY)
+    U = np.zeros(NU)
+    hbuf = np.zeros(max(NH, 1))
+    evaluate(t, x, P, uext, dx, Y, U, False, hbuf)
+    return dx, Y
+'''

@@ -1,0 +1,240 @@
+"""The diagram compiler: user blocks, ordering, algebraic loops, parameters, both worlds agreeing."""
+
+import itertools
+
+import control as ct
+import numba
+import numpy as np
+import pytest
+
+import memsgyro_ctrl as mg
+from memsgyro_ctrl.compiler import AlgebraicLoopError, UncompilableBlockError
+from memsgyro_ctrl.signals import vec
+
+STRUCTURES = list(itertools.product(("ppc", "backstepping"), ("mlp", "rbf"), ("log", "uniform", None)))
+
+
+# ----------------------------------------------------------------------------- user blocks of the tests
+@numba.njit
+def deadband_out(t, x, u, p, y):
+    for i in range(2):
+        y[i] = 0.0 if abs(u[i]) < p[i] else u[i]
+
+
+@numba.njit
+def zero_out(t, x, u, p, y):
+    y[0] = 0.0
+    y[1] = 0.0
+
+
+def deadband(width=(0.5, 0.5), name="quant"):
+    return mg.kernel_block(deadband_out, inputs=vec("u"), outputs=vec("u_q"), params={"width": width}, name=name)
+
+
+def zero_estimator(name="est"):
+    return mg.kernel_block(zero_out, inputs=vec("x_p") + vec("x_v") + vec("e_v"), outputs=vec("F_hat"),
+                           feedthrough=False, name=name)
+
+
+@numba.njit
+def lowpass_out(t, x, u, p, y):
+    y[0] = x[0]
+
+
+@numba.njit
+def lowpass_rhs(t, x, u, p, dx):
+    dx[0] = (u[0] - x[0]) / p[0]
+
+
+def test_user_block_is_an_ordinary_python_control_system():
+    q = deadband()
+    assert isinstance(q, ct.NonlinearIOSystem)
+    np.testing.assert_array_equal(q.output(0.0, [], [0.2, -3.0]), [0.0, -3.0])
+    np.testing.assert_array_equal(q.output(0.0, [], [0.2, -3.0], params={"width": (0.1, 5.0)}), [0.2, 0.0])
+    lp = mg.kernel_block(lowpass_out, lowpass_rhs, inputs=["r"], outputs=["y"], states=["s"], params={"tau": 0.5},
+                         feedthrough=False)
+    assert lp.dynamics(0.0, [1.0], [3.0]) == pytest.approx([4.0])  # (3 - 1)/0.5
+
+
+def test_user_blocks_run_compiled_and_agree_with_input_output_response(smooth):
+    """A dead-band quantizer and a zero estimator in the paper's loop, compiled, against python-control."""
+    cfg = smooth
+    sys = mg.build_closed_loop(cfg, estimator=zero_estimator(), quantizer=deadband())
+    fast = mg.simulate(sys, T=0.05, dt=1e-5, mode="continuous")
+    ctrl = mg.simulate(sys, T=0.05, dt=1e-3, engine="control", method="LSODA", rtol=1e-10, atol=1e-12, max_step=1e-4)
+    k = np.searchsorted(fast.t, ctrl.t)
+    assert np.allclose(fast.t[k], ctrl.t)
+    err = np.abs(fast.e_p[k] - ctrl.e_p).max()
+    assert err < 1e-7, err
+    assert np.all(fast.F_hat == 0.0)  # the zero estimator
+    u, uq = fast.u, fast.u_q
+    assert np.all((np.abs(u) < 0.5) == (uq == 0.0)) and np.all(uq[np.abs(u) >= 0.5] == u[np.abs(u) >= 0.5])
+
+
+def test_a_user_state_block_runs_compiled_and_in_python_control():
+    """A first-order low-pass of a step, compiled: exp(-t/tau) in closed form."""
+    lp = mg.kernel_block(lowpass_out, lowpass_rhs, inputs=["r"], outputs=["y"], states=["s"], params={"tau": 0.25},
+                         feedthrough=False, name="lp")
+
+    @numba.njit
+    def step_out(t, x, u, p, y):
+        y[0] = 1.0
+
+    src = mg.kernel_block(step_out, inputs=[], outputs=["r"], name="src")
+    sys = ct.interconnect([src, lp], inplist=[], outlist=["y"])
+    res = mg.simulate(sys, T=1.0, dt=1e-3)
+    np.testing.assert_allclose(res.y, 1.0 - np.exp(-res.t / 0.25), atol=1e-12)
+    # a parameter override reaches the kernel through the record
+    res2 = mg.simulate(sys, T=1.0, dt=1e-3, params={"tau": 0.5})
+    np.testing.assert_allclose(res2.y, 1.0 - np.exp(-res2.t / 0.5), atol=1e-12)
+
+
+def test_renaming_every_block_changes_no_number(paper):
+    base = mg.build_closed_loop(paper)
+    renamed = ct.interconnect([b.copy(name=f"b{k}_{b.name}") for k, b in enumerate(base.syslist)], inplist=[],
+                              outlist=base.output_labels)
+    a = mg.simulate(base, T=0.1, dt=1e-4, mode="sampled")
+    b = mg.simulate(renamed, T=0.1, dt=1e-4, mode="sampled")
+    assert b.state_labels != a.state_labels
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.e_p, b.e_p)
+    np.testing.assert_array_equal(a.u_q, b.u_q)
+    # and the initial state of python-control's world follows the blocks, not their names
+    np.testing.assert_array_equal(mg.initial_state(paper, base), mg.initial_state(paper, renamed))
+    assert mg.initial_state(paper, renamed)[4] != 0.0  # abar(0) = alpha(0)
+
+
+@pytest.mark.parametrize("change", [{"level_ratio": 0.8}, {"k1": 100.0}, {"tau": (0.004, 0.006)},
+                                    {"Gamma": 1000.0, "gain_mode": "as_printed"}])
+def test_params_overrides_equal_cfg_replace(paper, change):
+    sys = mg.build_closed_loop(paper)
+    via_params = mg.simulate(sys, T=0.05, dt=1e-4, mode="sampled", params=change)
+    via_cfg = mg.simulate(paper.replace(**change), T=0.05, dt=1e-4, mode="sampled")
+    np.testing.assert_array_equal(via_params.u, via_cfg.u)
+    np.testing.assert_array_equal(via_params.states, via_cfg.states)
+    # python-control's own evaluation of the diagram sees the same derived quantities (g of the law)
+    x = mg.initial_state(paper.replace(**change), sys)
+    sys_rhs = sys.dynamics(0.0, x, [], params=change)
+    ref = mg.build_closed_loop(paper.replace(**change))
+    np.testing.assert_array_equal(sys_rhs, ref.dynamics(0.0, x, []))
+
+
+def test_bad_override_is_a_validation_error(paper):
+    sys = mg.build_closed_loop(paper)
+    with pytest.raises(mg.ValidationError, match="tau"):
+        mg.simulate(sys, T=0.01, params={"tau": -1.0})
+    with pytest.raises(mg.ValidationError, match="params"):
+        mg.simulate(sys, T=0.01, params={"no_such_parameter": 1.0})
+    with pytest.raises(mg.ValidationError, match="width"):
+        deadband().output(0.0, [], [1.0, 1.0], params={"width": (1.0, 2.0, 3.0)})
+
+
+def test_algebraic_loop_is_reported_with_the_block_names(paper):
+    @numba.njit
+    def echo(t, x, u, p, y):  # F_hat from e_v directly: est -> law -> est
+        y[0] = u[4]
+        y[1] = u[5]
+
+    est = mg.kernel_block(echo, inputs=vec("x_p") + vec("x_v") + vec("e_v"), outputs=vec("F_hat"), name="echo")
+    sys = mg.build_closed_loop(paper, estimator=est)
+    with pytest.raises(AlgebraicLoopError) as exc:
+        mg.compile(sys)
+    msg = str(exc.value)
+    assert "'echo'" in msg and "'law'" in msg and "algebraic loop" in msg
+
+
+def test_plain_python_block_is_reported_and_runs_with_the_control_engine(smooth):
+    plain = ct.nlsys(None, lambda t, x, u, p: np.asarray(u)[:2], inputs=vec("u"), outputs=vec("u_q"), name="myq")
+    sys = mg.build_closed_loop(smooth, quantizer=plain)
+    with pytest.raises(UncompilableBlockError, match="'myq'.*engine='control'"):
+        mg.compile(sys)
+    with pytest.raises(UncompilableBlockError):
+        mg.simulate(sys, T=0.01)
+    res = mg.simulate(sys, T=0.01, dt=1e-3, engine="control", method="LSODA")
+    ref = mg.simulate(smooth, T=0.01, dt=1e-3, engine="control", method="LSODA", quantizer=None)
+    np.testing.assert_allclose(res.e_p, ref.e_p, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("controller,estimator,quantizer", STRUCTURES)
+def test_engine_rhs_equals_python_controls_at_random_states(paper, controller, estimator, quantizer):
+    sys = mg.build_closed_loop(paper, controller, estimator, quantizer)
+    cd = mg.compile(sys)
+    P = cd.pack()
+    rng = np.random.default_rng(7)
+    x0 = mg.initial_state(paper, sys)
+    sys._update_params({})
+    for _ in range(5):
+        x = x0 + rng.normal(scale=0.05, size=x0.size) * np.maximum(1.0, np.abs(x0))
+        t = float(rng.uniform(0, 1))
+        want = sys._rhs(t, x, np.zeros(0))
+        got = cd.rhs(t, x, P)
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-12)
+        # every block output too
+        _, ylist = sys._compute_static_io(t, x, np.zeros(0))
+        np.testing.assert_allclose(cd.signals(t, x, P), ylist[:cd.ny], rtol=1e-13, atol=1e-12)
+
+
+def test_blocks_are_ordered_by_feedthrough(paper):
+    cd = mg.compile(mg.build_closed_loop(paper))
+    order = cd.block_order
+    for a, b in [("gyro", "ppc"), ("ref", "ppc"), ("ppc", "dsc"), ("dsc", "law"), ("est", "law"), ("law", "quant")]:
+        assert order.index(a) < order.index(b)
+    bs = mg.compile(mg.build_closed_loop(paper, controller="backstepping")).block_order
+    assert bs.index("law") < bs.index("funnel") and bs.index("est") < bs.index("law")
+
+
+def test_a_parameter_change_never_recompiles(paper):
+    a = mg.compile(mg.build_closed_loop(paper))
+    b = mg.compile(mg.build_closed_loop(paper.replace(k1=10.0, tau=0.02, level_ratio=0.7)))
+    assert a.key == b.key and a.module is b.module
+    c = mg.compile(mg.build_closed_loop(paper.replace(n_nodes=7)))
+    assert c.key != a.key  # the estimator's state and parameter sizes are structure
+
+
+def test_generated_module_is_regenerated_identically(paper):
+    import memsgyro_ctrl.compiler as comp
+
+    cd = mg.compile(mg.build_closed_loop(paper))
+    src = cd.plan.source(cd.key)
+    with open(f"{comp.cache_dir()}/step_{cd.key}.py", encoding="utf-8") as fh:
+        assert fh.read() == src
+    assert "k0_out(t, x[0:4]" in src and "if not hold:" in src  # the quantizer is skipped while held
+
+
+def test_sampled_mode_holds_the_quantizer_output_over_each_sample(paper):
+    """Between samples the plant sees the value computed at the sample: x_v' - F is constant on [t_k, t_k+1)."""
+    cd = mg.compile(mg.build_closed_loop(paper))
+    res = mg.simulate(paper, T=0.01, dt=1e-4, mode="sampled")
+    P = cd.pack_config(paper)
+    k = 40
+    x = res.states[k]
+    hbuf = res.u_q[k].copy()
+    Y = np.zeros(cd.ny)
+    U = np.zeros(cd.plan.nu)
+    dx = np.zeros(cd.nx)
+    # an inner stage at a perturbed state with the hold on: the plant input is the held value
+    cd.module.evaluate(float(res.t[k]) + 5e-5, x + 1e-3, P, np.zeros(0), dx, Y, U, True, hbuf)
+    i_uq = cd.signal_index(["u_q[0]", "u_q[1]"])
+    np.testing.assert_array_equal(Y[i_uq], hbuf)
+    i_F = cd.signal_index(["F[0]", "F[1]"])
+    np.testing.assert_array_equal(dx[2:4], hbuf + Y[i_F])
+
+
+def test_x0_by_state_name_and_compiled_initial_state_equals_python_controls(paper):
+    sys = mg.build_closed_loop(paper)
+    cd = mg.compile(sys)
+    np.testing.assert_array_equal(cd.x0(cd.pack(), cfg=paper), mg.initial_state(paper, sys))
+    res = mg.simulate(sys, T=0.001, dt=1e-4, x0={"x_p[0]": -0.5, "W[1]": 2.0})
+    assert res.states[0, 0] == -0.5 and res.signal("W[1]")[0] == 2.0
+
+
+def test_result_signals_by_name(paper):
+    res = mg.simulate(paper, T=0.01, dt=1e-4)
+    assert res.signal("e_p[1]").shape == (101,)
+    np.testing.assert_array_equal(res.signal("e_p"), res.e_p)
+    np.testing.assert_array_equal(res.e_p, res.x_p - res.x_pd)  # (12)
+    np.testing.assert_array_equal(res.signal("gyro_x_p[0]"), res.x_p[:, 0])
+    with pytest.raises(AttributeError, match="no signal 'nonsense'"):
+        res.nonsense  # noqa: B018
+    tr = res.to_timeresponse()
+    assert tr.states.shape == (8, 101) and "dsc_abar[0]" in tr.state_labels and "u_q[1]" in tr.output_labels
