@@ -180,17 +180,17 @@ def test_dsc_rate():
 def test_basis_against_numpy():
     c = np.array([[s, s] for s in np.linspace(-1, 1, 10)])
     h = np.empty(10)
-    estimators.basis(0.3, -0.2, c, 1.5, h)
+    estimators.basis(0.3, -0.2, c.ravel(), 1.5, h)
     ref = np.exp(-((0.3 - c[:, 0]) ** 2 + (-0.2 - c[:, 1]) ** 2) / 1.5**2)
     assert np.allclose(h, ref, rtol=1e-14)
-    assert estimators.basis_sq_norm(0.3, -0.2, c, 1.5) == pytest.approx(np.sum(ref**2), rel=1e-13)
+    assert estimators.basis_sq_norm(0.3, -0.2, c.ravel(), 1.5) == pytest.approx(np.sum(ref**2), rel=1e-13)
     assert np.allclose(estimators.basis_np(0.3, -0.2, c, 1.5), ref)
 
 
 def test_mlp_and_rbf_updates():
     c = np.array([[s, s] for s in np.linspace(-1, 1, 4)])
     h = np.empty(4)
-    estimators.basis(0.1, 0.2, c, 1.5, h)
+    estimators.basis(0.1, 0.2, c.ravel(), 1.5, h)
     hsq = float(h @ h)
     assert estimators.mlp_output(3.0, hsq) == pytest.approx(0.5 * 3.0 * hsq)
     assert estimators.mlp_rate(3.0, -0.2, hsq, 1800.0, 0.1) == pytest.approx(1800 * (-0.2 * hsq - 0.1 * 3.0))

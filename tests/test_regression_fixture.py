@@ -1,7 +1,7 @@
 """The engine against its recorded results (``tests/fixtures/engine_v1.npz``).
 
 The fixture was written by the hand-wired engine that preceded the diagram compiler
-(``tests/fixtures/make_engine_fixture.py`` at commit c50e360): the 12 built-in structures in
+(``tests/fixtures/make_engine_fixture.py``, removed with that engine; see commit 118b6ce): the 12 built-in structures in
 both modes, over the paper's 0.3 s transient. Every engine since must reproduce it.
 """
 

@@ -35,8 +35,8 @@ def pack(cfg) -> np.ndarray:
 
 @kernel
 def _centers(p):
-    n = int(p[_N])
-    return p[_CENTERS:_CENTERS + 2 * n].reshape((n, 2))
+    """The centres, flat (``[c_0x, c_0y, ...]``), a view of ``p``."""
+    return p[_CENTERS:_CENTERS + 2 * int(p[_N])]
 
 
 @kernel
@@ -71,7 +71,7 @@ def mlp_estimator(cfg, name: str = "est"):
 def rbf_out(t, x, u, p, y):
     """(10), (19): ``F_hat_i = w_i^T h(x_i)``."""
     c = _centers(p)
-    n = c.shape[0]
+    n = c.shape[0] // 2
     h = np.empty(n)
     for i in range(2):
         basis(u[i], u[2 + i], c, p[_WIDTH], h)
@@ -82,7 +82,7 @@ def rbf_out(t, x, u, p, y):
 def rbf_rhs(t, x, u, p, dx):
     """RBFNN adaptation: ``w_i' = Gamma_i (e_v_i h(x_i) - kappa_i w_i)``."""
     c = _centers(p)
-    n = c.shape[0]
+    n = c.shape[0] // 2
     h = np.empty(n)
     for i in range(2):
         basis(u[i], u[2 + i], c, p[_WIDTH], h)

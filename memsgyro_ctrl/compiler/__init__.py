@@ -38,7 +38,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 1
+CODEGEN_VERSION = 2
 
 
 class UncompilableBlockError(ValidationError):
@@ -519,16 +519,34 @@ def compile(system, *, hold=None) -> CompiledDiagram:  # noqa: A001 - the toolbo
             return out
         kernels = {}
         for bi, b in enumerate(plan.blocks):
-            kernels[(bi, "out")] = b.out_kernel
+            kernels[(bi, "out")] = _inlined(b.out_kernel)
             if b.rhs_kernel is not None:
-                kernels[(bi, "rhs")] = b.rhs_kernel
+                kernels[(bi, "rhs")] = _inlined(b.rhs_kernel)
             if b.init_kernel is not None:
-                kernels[(bi, "init")] = b.init_kernel
+                kernels[(bi, "init")] = _inlined(b.init_kernel)
         _registry.register(key, kernels)
         module = _load(key, plan.source(key))
         cd = CompiledDiagram(plan, key, module)
         _COMPILED[key] = cd
         return cd
+
+
+_INLINED: dict[int, object] = {}
+
+
+def _inlined(kernel):
+    """The kernel compiled again to be inlined into the generated step (at numba's IR level).
+
+    Inlining lets numba drop the reference counting of the array views each call passes
+    (the state, input, parameter and output slices of the block), which otherwise costs more
+    than the arithmetic of a small block.
+    """
+    import numba
+
+    k = id(kernel.py_func)
+    if k not in _INLINED:
+        _INLINED[k] = numba.njit(inline="always", nogil=True, error_model="numpy")(kernel.py_func)
+    return _INLINED[k]
 
 
 def _load(key: str, src: str):

@@ -1,7 +1,7 @@
 """The equations of the paper, each written once as a plain (numba-compiled) function.
 
-One module per block. The python-control blocks (:mod:`memsgyro_ctrl.blocks`) and the fast
-engine (:mod:`memsgyro_ctrl.engine`) are both built from these functions.
+One module per block. The blocks (:mod:`memsgyro_ctrl.blocks`) call them from their kernels,
+so python-control and the compiled diagram (:mod:`memsgyro_ctrl.compiler`) run the same functions.
 """
 
 from . import dsc, estimators, funnel, law, plant, quantizers, reference

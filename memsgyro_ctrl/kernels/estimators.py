@@ -15,22 +15,26 @@ from ._jit import kernel
 
 @kernel
 def basis(x_p, x_v, centers, width, h):
-    """Gaussian basis (11) into ``h`` (length n): ``h_j = exp(-||x - c_j||^2 / b^2)``."""
+    """Gaussian basis (11) into ``h`` (length n): ``h_j = exp(-||x - c_j||^2 / b^2)``.
+
+    ``centers`` is flat, ``[c_0x, c_0y, c_1x, c_1y, ...]`` (an (n, 2) array in C order, raveled),
+    so that it can be a slice of a block's parameter vector.
+    """
     inv_b2 = 1.0 / (width * width)
-    for j in range(centers.shape[0]):
-        d0 = x_p - centers[j, 0]
-        d1 = x_v - centers[j, 1]
+    for j in range(centers.shape[0] // 2):
+        d0 = x_p - centers[2 * j]
+        d1 = x_v - centers[2 * j + 1]
         h[j] = math.exp(-(d0 * d0 + d1 * d1) * inv_b2)
 
 
 @kernel
 def basis_sq_norm(x_p, x_v, centers, width):
-    """``||h(x)||^2 = sum_j h_j^2`` of the basis (11), without forming h."""
+    """``||h(x)||^2 = sum_j h_j^2`` of the basis (11), without forming h (flat ``centers`` as in :func:`basis`)."""
     inv_b2 = 2.0 / (width * width)
     s = 0.0
-    for j in range(centers.shape[0]):
-        d0 = x_p - centers[j, 0]
-        d1 = x_v - centers[j, 1]
+    for j in range(centers.shape[0] // 2):
+        d0 = x_p - centers[2 * j]
+        d1 = x_v - centers[2 * j + 1]
         s += math.exp(-(d0 * d0 + d1 * d1) * inv_b2)
     return s
 

@@ -51,7 +51,7 @@ def _mlp_loop(n_iter, xp, xv, ev, centers, width, Gamma, kappa, dt):
 
 @numba.njit(cache=True, nogil=True)
 def _rbf_loop(n_iter, xp, xv, ev, centers, width, Gamma, kappa, dt):
-    n = centers.shape[0]
+    n = centers.shape[0] // 2
     w = np.zeros(n)
     h = np.empty(n)
     dw = np.empty(n)
@@ -154,8 +154,8 @@ def update_times(n_nodes: int, width: float = 1.5, Gamma: float = 1800.0, kappa:
     xp = rng.uniform(-1.0, 1.0, 256)
     xv = rng.uniform(-4.0, 4.0, 256)
     ev = rng.normal(0.0, 0.05, 256)
-    C = np.asarray(default_centers(int(n_nodes)), float)
-    H = np.empty((256, C.shape[0]))
+    C = np.asarray(default_centers(int(n_nodes)), float).ravel()  # flat, as the basis kernels take them
+    H = np.empty((256, C.shape[0] // 2))
     for j in range(256):
         basis(xp[j], xv[j], C, float(width), H[j])
     hsq = np.array([basis_sq_norm(xp[j], xv[j], C, float(width)) for j in range(256)])
