@@ -13,7 +13,15 @@ The whole public API is re-exported here::
 from . import blocks, kernels, metrics, presets, signals
 from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
-from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
+from .errors import (
+    DivergenceError,
+    FileFormatError,
+    FunnelViolation,
+    NonFiniteStateError,
+    OutputLockedError,
+    SimulationError,
+    ValidationError,
+)
 from .params import (
     Config,
     DisturbanceParams,
@@ -57,11 +65,13 @@ __all__ = [
     "DisturbanceParams",
     "DivergenceError",
     "EstimatorParams",
+    "FileFormatError",
     "FunnelParams",
     "FunnelViolation",
     "LawParams",
     "MonteCarloResult",
     "NonFiniteStateError",
+    "OutputLockedError",
     "PhysicalGyro",
     "PlantParams",
     "QuantizerParams",

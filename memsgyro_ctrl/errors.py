@@ -7,8 +7,10 @@ from __future__ import annotations
 
 __all__ = [
     "DivergenceError",
+    "FileFormatError",
     "FunnelViolation",
     "NonFiniteStateError",
+    "OutputLockedError",
     "SimulationError",
     "ValidationError",
 ]
@@ -31,10 +33,57 @@ class ValidationError(ValueError):
         self.parameter = parameter
         self.value = value
         self.allowed = allowed
-        msg = f"{parameter}: must be {allowed} (got {value!r})."
+        shown = repr(value)
+        if len(shown) > 120:  # e.g. an int of 400 digits: its start, its end, its length
+            shown = f"{shown[:40]}...{shown[-20:]} ({len(shown)} characters)"
+        msg = f"{parameter}: must be {allowed} (got {shown})."
         if hint:
             msg += " " + hint
         super().__init__(msg)
+
+
+class FileFormatError(ValidationError):
+    """A file the toolbox reads is not what it should be (truncated, corrupted, incomplete).
+
+    Raised by :meth:`memsgyro_ctrl.SimulationResult.load` for every way a ``.npz`` file can be
+    wrong: not a zip archive, truncated, a member that fails its check sum, a missing or
+    extra array, an array of the wrong shape or type, metadata that is not the toolbox's.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    problem : str
+        What is wrong with it.
+    """
+
+    def __init__(self, path, problem: str, expected: str = "a file written by SimulationResult.save", hint=None):
+        self.path = str(path)
+        self.problem = problem
+        ValueError.__init__(self, f"{self.path}: {problem}; expected {expected}."
+                            + (" " + hint if hint else ""))
+        self.parameter = "path"
+        self.value = self.path
+        self.allowed = expected
+
+
+class OutputLockedError(RuntimeError):
+    """Another process is writing into the same output (its lock is held).
+
+    Attributes
+    ----------
+    path : str
+        The lock's output (a directory or a file).
+    holder : str
+        Who holds it: process id, host, command and start time, as the holder recorded them.
+    """
+
+    def __init__(self, path, holder: str):
+        self.path = str(path)
+        self.holder = holder
+        super().__init__(
+            f"{self.path} is being written by another run ({holder}); wait for it to finish, or choose "
+            "another output. (The lock is released when that process ends, even if it is killed.)")
 
 
 class SimulationError(RuntimeError):

@@ -42,14 +42,45 @@ GAIN_MODES = ("sector", "as_printed")
 
 
 # ----------------------------------------------------------------------------- helpers
+#: Largest number of estimator nodes (each node is a Gaussian basis function evaluated at every step).
+MAX_NODES = 100_000
+
+
+def _is_real(value) -> bool:
+    """A real number: int, float or a numpy scalar of those; not a bool, not a string."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return value.dtype.kind in "fiu"
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
 def _finite_float(owner: str, name: str, value) -> float:
+    """``value`` as a float: a real number (strings and bools are refused, not converted), finite."""
+    if not _is_real(value):
+        if isinstance(value, (str, bytes)):
+            hint = "This is a string: give the number itself, e.g. 0.1 rather than '0.1'."
+        elif isinstance(value, (bool, np.bool_)):
+            hint = "This is a bool, which is not read as a number."
+        else:
+            hint = f"This is a {type(value).__name__}."
+        raise ValidationError(f"{owner}.{name}", value, "a real number", hint=hint)
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ValidationError(f"{owner}.{name}", value, "a real number") from None
+    except OverflowError:
+        raise ValidationError(f"{owner}.{name}", value, "a finite real number (this one is too large for a float)") \
+            from None
     if not math.isfinite(x):
         raise ValidationError(f"{owner}.{name}", value, "a finite real number")
     return x
+
+
+def _whole(owner: str, name: str, value, lo: int, hi: int | None = None, extra: str = "") -> int:
+    """``value`` as an int in ``[lo, hi]``: a whole number (bools and floats are refused)."""
+    allowed = f"a whole number >= {lo}" + (f" and <= {hi:,}" if hi is not None else "") + extra
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValidationError(f"{owner}.{name}", value, allowed)
+    if value < lo or (hi is not None and value > hi):
+        raise ValidationError(f"{owner}.{name}", value, allowed)
+    return int(value)
 
 
 def _pair(owner: str, name: str, value, *, positive=False, nonneg=False, open01=False) -> tuple:
@@ -77,15 +108,15 @@ def _pair(owner: str, name: str, value, *, positive=False, nonneg=False, open01=
 
 
 def _matrix(owner: str, name: str, value) -> tuple:
+    if isinstance(value, (str, bytes)):
+        raise ValidationError(f"{owner}.{name}", value, "a 2x2 matrix of real numbers")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.asarray(value, dtype=object)
     except (TypeError, ValueError):
         raise ValidationError(f"{owner}.{name}", value, "a 2x2 matrix of real numbers") from None
     if arr.shape != (2, 2):
         raise ValidationError(f"{owner}.{name}", value, "a 2x2 matrix")
-    if not np.all(np.isfinite(arr)):
-        raise ValidationError(f"{owner}.{name}", value, "a 2x2 matrix of finite numbers")
-    return tuple(tuple(float(v) for v in row) for row in arr)
+    return tuple(tuple(_finite_float(owner, name, v) for v in row) for row in arr.tolist())
 
 
 class _Group:
@@ -262,11 +293,17 @@ class QuantizerParams(_Group):
         object.__setattr__(self, "level_ratio", _pair(o, "level_ratio", self.level_ratio, open01=True))
         object.__setattr__(self, "uq_step", _pair(o, "uq_step", self.uq_step, positive=True))
         if self.levels is not None:
-            if isinstance(self.levels, bool) or not isinstance(self.levels, (int, np.integer)):
-                raise ValidationError(f"{o}.levels", self.levels, "a whole number >= 1, or None for unbounded")
-            if self.levels < 1:
-                raise ValidationError(f"{o}.levels", self.levels, "a whole number >= 1, or None for unbounded")
-            object.__setattr__(self, "levels", int(self.levels))
+            n = _whole(o, "levels", self.levels, 1, extra=", or None for unbounded")
+            for um, d in zip(self.u_min, self.level_ratio):
+                # u_N = d^(1-N) u_min must be a finite float (log10 of the largest float is 308.25)
+                n_max = int((308 - math.log10(um)) / -math.log10(d))
+                if n > n_max:
+                    raise ValidationError(
+                        f"{o}.levels", self.levels,
+                        f"a whole number in [1, {n_max:,}] for level_ratio {d:g} and u_min {um:g}, or None",
+                        hint="Above that the top level u_N = level_ratio**(1 - N) * u_min overflows; "
+                             "levels=None is the unbounded quantizer.")
+            object.__setattr__(self, "levels", n)
 
     @property
     def eta(self) -> tuple:
@@ -303,10 +340,7 @@ class EstimatorParams(_Group):
 
     def __post_init__(self):
         o = "EstimatorParams"
-        n = self.n_nodes
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValidationError(f"{o}.n_nodes", n, "a whole number >= 1")
-        object.__setattr__(self, "n_nodes", int(n))
+        object.__setattr__(self, "n_nodes", _whole(o, "n_nodes", self.n_nodes, 1, MAX_NODES))
         w = _finite_float(o, "width", self.width)
         if not w > 0:
             raise ValidationError(f"{o}.width", self.width, "> 0")
@@ -315,17 +349,16 @@ class EstimatorParams(_Group):
             object.__setattr__(self, "centers", default_centers(self.n_nodes))
         else:
             try:
-                c = np.asarray(self.centers, dtype=float)
+                c = np.asarray(self.centers, dtype=object)
             except (TypeError, ValueError):
                 raise ValidationError(f"{o}.centers", self.centers, "an (n_nodes, 2) array of numbers") from None
-            if c.shape != (self.n_nodes, 2):
+            if isinstance(self.centers, (str, bytes)) or c.shape != (self.n_nodes, 2):
                 raise ValidationError(
                     f"{o}.centers", f"array of shape {c.shape}", f"of shape (n_nodes, 2) = ({self.n_nodes}, 2)",
                     hint="Give one [x_p, x_v] centre per node, or centers=None for the default.",
                 )
-            if not np.all(np.isfinite(c)):
-                raise ValidationError(f"{o}.centers", self.centers, "finite")
-            object.__setattr__(self, "centers", tuple(tuple(float(v) for v in row) for row in c))
+            object.__setattr__(self, "centers", tuple(tuple(_finite_float(o, "centers", v) for v in row)
+                                                      for row in c.tolist()))
         object.__setattr__(self, "Gamma", _pair(o, "Gamma", self.Gamma, positive=True))
         object.__setattr__(self, "kappa", _pair(o, "kappa", self.kappa, nonneg=True))
 
@@ -358,7 +391,7 @@ class LawParams(_Group):
         o = "LawParams"
         for n in ("k1", "k2", "beta1", "beta2"):
             object.__setattr__(self, n, _pair(o, n, getattr(self, n), positive=True))
-        if self.gain_mode not in GAIN_MODES:
+        if not isinstance(self.gain_mode, str) or self.gain_mode not in GAIN_MODES:
             raise ValidationError(f"{o}.gain_mode", self.gain_mode, f"one of {GAIN_MODES}")
 
 
@@ -414,6 +447,8 @@ class Config:
     name: str = "custom"
 
     def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise ValidationError("Config.name", self.name, "a string")
         for g, cls in _GROUPS.items():
             if not isinstance(getattr(self, g), cls):
                 raise ValidationError(f"Config.{g}", getattr(self, g), f"a {cls.__name__}")
@@ -493,15 +528,34 @@ class Config:
     @classmethod
     def from_dict(cls, d: dict) -> Config:
         """Inverse of :meth:`to_dict`; validation applies."""
+        if not isinstance(d, dict):
+            raise ValidationError("Config.from_dict", type(d).__name__, "a dict as Config.to_dict() makes")
         unknown = set(d) - set(_GROUPS) - {"name"}
         if unknown:
             raise ValidationError("Config.from_dict", sorted(unknown), f"keys among {sorted(_GROUPS)} and 'name'")
-        groups = {g: cls_(**d[g]) if g in d else cls_() for g, cls_ in _GROUPS.items()}
+        groups = {}
+        for g, cls_ in _GROUPS.items():
+            if g not in d:
+                groups[g] = cls_()
+                continue
+            if not isinstance(d[g], dict):
+                raise ValidationError(f"Config.from_dict[{g!r}]", d[g], f"a dict of the fields of {cls_.__name__}")
+            known = {f.name for f in fields(cls_)}
+            bad = sorted(set(d[g]) - known)
+            if bad:
+                raise ValidationError(f"Config.from_dict[{g!r}]", bad, f"field names of {cls_.__name__}: {sorted(known)}")
+            groups[g] = cls_(**d[g])
         return cls(**groups, name=d.get("name", "custom"))
 
     @classmethod
     def from_json(cls, s: str) -> Config:
-        return cls.from_dict(json.loads(s))
+        """Inverse of :meth:`to_json`; validation applies."""
+        try:
+            d = json.loads(s)
+        except (TypeError, ValueError) as exc:
+            raise ValidationError("Config.from_json", s if isinstance(s, str) and len(s) < 80 else type(s).__name__,
+                                  "a JSON text as Config.to_json() makes", hint=f"It does not parse: {exc}.") from None
+        return cls.from_dict(d)
 
     # -- derived quantities ------------------------------------------------------------
     @property

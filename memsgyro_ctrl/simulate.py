@@ -126,8 +126,19 @@ class SimulationResult:
     def save(self, path, overwrite: bool = False) -> str:
         """Write the run as a compressed ``.npz`` (arrays plus JSON metadata; no pickle).
 
-        Refuses to replace an existing file unless ``overwrite=True``.
+        The file is written atomically: into a temporary file beside ``path``, flushed to disk
+        and renamed over ``path``, so that an interrupted save leaves the old file (or no file)
+        and never a partial one.
+
+        Raises
+        ------
+        FileExistsError
+            ``path`` exists and ``overwrite`` is False.
+        FileNotFoundError
+            The directory of ``path`` does not exist.
         """
+        from ._io import atomic_file
+
         path = os.fspath(path)
         if not path.endswith(".npz"):
             path += ".npz"
@@ -139,27 +150,37 @@ class SimulationResult:
             "violation": self.violation, "info": self.info, "format": "memsgyro_ctrl.SimulationResult/1",
         }
         arrays = {n: getattr(self, n) for n in ("t",) + AXIS_SIGNALS + ("est_state",)}
-        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+        with atomic_file(path, "wb") as fh:
+            np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
         return path
 
     @classmethod
     def load(cls, path) -> SimulationResult:
-        """Read a run written by :meth:`save` (``allow_pickle=False``)."""
-        with np.load(os.fspath(path), allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != "memsgyro_ctrl.SimulationResult/1":
-                raise ValidationError("path", os.fspath(path), "a file written by SimulationResult.save")
-            arrays = {n: z[n] for n in ("t",) + AXIS_SIGNALS + ("est_state",)}
-        return cls(**arrays, config=Config.from_dict(meta["config"]), controller=meta["controller"],
-                   estimator=meta["estimator"], quantizer=meta["quantizer"], engine=meta["engine"],
-                   mode=meta["mode"], dt=meta["dt"], violation=meta["violation"], info=meta["info"])
+        """Read a run written by :meth:`save` (``allow_pickle=False``), checking all of it.
+
+        Raises
+        ------
+        FileNotFoundError
+            ``path`` does not exist.
+        FileFormatError
+            For every other way the file can be wrong, naming the file and what is wrong:
+            not a zip archive (empty, truncated, a text file), a corrupted member, a missing
+            array, an array of the wrong shape or type, missing or invalid metadata.
+        """
+        from ._io import read_npz, saved_run_fields
+
+        path = os.fspath(path)
+        return cls(**saved_run_fields(path, read_npz(path), "memsgyro_ctrl.SimulationResult/1", AXIS_SIGNALS))
 
 
 # ----------------------------------------------------------------------------- validation
 def _check_positive(name, value, allowed="a finite number > 0"):
+    """``value`` as a float if it is a real number (not a bool, not a string), finite and > 0."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValidationError(name, value, allowed, hint="Give a number (not a string or a bool).")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except OverflowError:
         raise ValidationError(name, value, allowed) from None
     if not (math.isfinite(x) and x > 0):
         raise ValidationError(name, value, allowed)

@@ -30,7 +30,7 @@ from ..batch import METRIC_COLUMNS, simulate_batch
 from ..errors import ValidationError
 from ..params import Config
 
-__all__ = ["DRAW_COLUMNS", "UNCERTAIN_NAMES", "MonteCarloResult", "monte_carlo"]
+__all__ = ["DRAW_COLUMNS", "MAX_RUNS", "UNCERTAIN_NAMES", "MonteCarloResult", "monte_carlo"]
 
 #: The groups that can be uncertain.
 UNCERTAIN_NAMES = ("K", "D", "Omega_z", "disturbance")
@@ -43,6 +43,9 @@ DRAW_COLUMNS = (
 )
 
 DISTRIBUTIONS = ("uniform", "normal")
+
+#: Largest number of runs of one call (the table of draws and metrics stays below a few hundred MB).
+MAX_RUNS = 1_000_000
 
 #: Metric columns summarised by :attr:`MonteCarloResult.summary`.
 SUMMARY_COLUMNS = (
@@ -102,10 +105,10 @@ def _check_uncertainty(uncertainty, distribution) -> dict:
     for k, v in uncertainty.items():
         if k not in UNCERTAIN_NAMES:
             raise ValidationError("uncertainty", k, f"a key among {list(UNCERTAIN_NAMES)}")
-        try:
-            r = float(v)
-        except (TypeError, ValueError):
-            raise ValidationError(f"uncertainty[{k!r}]", v, "a relative size, a number in [0, 1)") from None
+        if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValidationError(f"uncertainty[{k!r}]", v, "a relative size, a number in [0, 1)",
+                                  hint="Give a number (not a string or a bool), e.g. 0.1 for 10 %.")
+        r = float(v)
         if not (math.isfinite(r) and 0.0 <= r < 1.0):
             raise ValidationError(
                 f"uncertainty[{k!r}]", v, "a relative size in [0, 1) (0.1 = 10 %)",
@@ -127,6 +130,12 @@ def sample_configs(cfg: Config, uncertainty: dict, n: int, seed, distribution: s
     values : dict of numpy.ndarray
         One array of length ``n`` per entry of :data:`DRAW_COLUMNS`.
     """
+    vals = _draws(cfg, uncertainty, n, seed, distribution)
+    return _perturbed(cfg, vals), {name: vals[:, j] for j, (name, _) in enumerate(DRAW_COLUMNS)}
+
+
+def _draws(cfg: Config, uncertainty: dict, n: int, seed, distribution: str) -> np.ndarray:
+    """The ``(n, len(DRAW_COLUMNS))`` perturbed values, in the fixed layout of the seed."""
     rng = np.random.default_rng(seed)
     shape = (n, len(DRAW_COLUMNS))
     xi = rng.uniform(-1.0, 1.0, size=shape) if distribution == "uniform" else rng.standard_normal(shape)
@@ -136,13 +145,16 @@ def sample_configs(cfg: Config, uncertainty: dict, n: int, seed, distribution: s
     d = cfg.disturbance
     nominal = np.array([K[0, 0], K[1, 1], K[0, 1], D[0, 0], D[1, 1], D[0, 1], cfg.plant.Omega_z,
                         d.cos_amp[0], d.cos_amp[1], d.sin_amp[0], d.sin_amp[1]])
-    vals = nominal * f
+    return nominal * f
+
+
+def _perturbed(cfg: Config, vals: np.ndarray) -> list:
     cfgs = []
     for row in vals:
         k11, k22, k12, d11, d22, d12, oz, ca1, ca2, sa1, sa2 = row.tolist()
         cfgs.append(cfg.replace(K=((k11, k12), (k12, k22)), D=((d11, d12), (d12, d22)), Omega_z=oz,
                                 dist_cos_amp=(ca1, ca2), dist_sin_amp=(sa1, sa2)))
-    return cfgs, {name: vals[:, j] for j, (name, _) in enumerate(DRAW_COLUMNS)}
+    return cfgs
 
 
 def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0, dt: float = 1e-4,
@@ -193,8 +205,9 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     if distribution not in DISTRIBUTIONS:
         raise ValidationError("distribution", distribution, f"one of {list(DISTRIBUTIONS)}")
     uncertainty = _check_uncertainty(uncertainty, distribution)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValidationError("n", n, "a whole number >= 1")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_RUNS:
+        raise ValidationError("n", n, f"a whole number in [1, {MAX_RUNS:,}]",
+                              hint="Split a larger study into several seeds.")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValidationError("seed", seed, "a whole number >= 0 (the seed of numpy.random.default_rng)")
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
@@ -202,7 +215,8 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     n, seed = int(n), int(seed)
     if t_from is None and isinstance(T, (int, float)) and not isinstance(T, bool):
         t_from = min(0.5, T / 2)
-    cfgs, values = sample_configs(cfg, uncertainty, n, seed, distribution)
+    vals = _draws(cfg, uncertainty, n, seed, distribution)
+    values = {name: vals[:, j] for j, (name, _) in enumerate(DRAW_COLUMNS)}
     kw = {"T": T, "dt": dt, "mode": mode, "controller": controller, "estimator": estimator, "quantizer": quantizer,
           "t_from": t_from}
     t0 = _time.perf_counter()
@@ -210,7 +224,8 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     tables = []
     starts = range(0, n, chunk_size)
     for s in tqdm(starts, desc="monte carlo", unit="chunk", disable=not progress):
-        tables.append(simulate_batch(cfgs[s:s + chunk_size], record="metrics", **kw).metrics)
+        # the configurations of one chunk at a time: memory stays that of a chunk whatever n
+        tables.append(simulate_batch(_perturbed(cfg, vals[s:s + chunk_size]), record="metrics", **kw).metrics)
     wall = _time.perf_counter() - t0
     met = pd.concat(tables, ignore_index=True)
     runs = pd.concat([pd.DataFrame(values), met], axis=1)

@@ -3,8 +3,16 @@
 Every point of the grid has a stable key (a hash of its values), and every finished point
 is one CSV row, appended and flushed to disk as soon as its chunk returns. An interrupted
 sweep is resumed by calling :func:`sweep` again with ``resume=True``: the keys already in
-the file are read back and only the missing points are run. Nothing in the file is
-rewritten; a partly written last line (a crash in the middle of a write) is cut off.
+the file are read back and only the missing points are run. Every row read back is checked
+(its key against its values, its status, every number); a partly written last line (a crash
+in the middle of a write) is dropped, and a malformed row is moved to ``FILE.quarantine``
+with a :class:`MalformedRowWarning` naming its line, and its point is run again. The file
+is then rewritten atomically (temporary file, ``fsync``, :func:`os.replace`) with the good
+rows only; the header and the ``.meta.json`` beside it are written the same way.
+
+A sweep holds an exclusive lock (``filelock``) on its file for as long as it runs: a second
+sweep into the same file is refused with an :class:`~memsgyro_ctrl.errors.OutputLockedError`
+naming the process that holds it. The lock file ``.memsgyro.lock-NAME`` stays beside the file.
 
 With a ``dask.distributed`` ``Client`` the chunks are submitted to the cluster
 (``client.submit`` per chunk, with ``retries``) and the rows are written by the calling
@@ -26,11 +34,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..batch import METRIC_COLUMNS, simulate_batch
+from .. import _io
+from ..batch import METRIC_COLUMNS, STATUS_NAMES, simulate_batch
 from ..errors import ValidationError
 from ..params import Config
 
-__all__ = ["RUN_SETTINGS", "SweepResult", "grid_points", "pareto_mask", "plot_pareto", "point_key", "sweep"]
+__all__ = ["MAX_POINTS", "RUN_SETTINGS", "MalformedRowWarning", "SweepResult", "grid_points", "pareto_mask",
+           "plot_pareto", "point_key", "sweep"]
+
+#: Largest number of points of one sweep.
+MAX_POINTS = 1_000_000
+
+
+class MalformedRowWarning(UserWarning):
+    """A row of a sweep file could not be read back; it was quarantined and its point will run again."""
 
 #: The settings that, with the base configuration and the grid names, define a sweep file.
 RUN_SETTINGS = ("T", "dt", "mode", "controller", "estimator", "quantizer", "t_from")
@@ -82,19 +99,28 @@ def grid_points(grid) -> list[dict]:
         if not grid:
             raise ValidationError("grid", grid, "a non-empty dict name -> list of values")
         axes = []
+        size = 1
         for name, values in grid.items():
             if name not in names:
                 raise ValidationError("grid", name, f"a configuration name, one of {sorted(names)}")
             if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
                 raise ValidationError(f"grid[{name!r}]", values, "a list of values (e.g. [0.8, 0.9])")
+            if hasattr(values, "__len__") and len(values) > MAX_POINTS:
+                raise ValidationError(f"grid[{name!r}]", f"{len(values):,} values", f"at most {MAX_POINTS:,} values")
             vals = [_plain(v) for v in values]
             if not vals:
                 raise ValidationError(f"grid[{name!r}]", values, "a non-empty list of values")
+            size *= len(vals)
+            if size > MAX_POINTS:
+                raise ValidationError("grid", f"a product of more than {MAX_POINTS:,} points",
+                                      f"at most {MAX_POINTS:,} points", hint="Split the sweep into several.")
             axes.append((name, vals))
         points = [dict(zip([a[0] for a in axes], combo)) for combo in itertools.product(*[a[1] for a in axes])]
     elif isinstance(grid, (list, tuple)):
         if not grid:
             raise ValidationError("grid", grid, "a non-empty list of points (dicts name -> value)")
+        if len(grid) > MAX_POINTS:
+            raise ValidationError("grid", f"{len(grid):,} points", f"at most {MAX_POINTS:,} points")
         points = []
         for i, pt in enumerate(grid):
             if not isinstance(pt, dict) or not pt:
@@ -115,12 +141,24 @@ def grid_points(grid) -> list[dict]:
 
 
 def _configs(cfg: Config, points: list[dict]) -> list[Config]:
+    """The configuration of every point; two points giving the same configuration are refused."""
     out = []
+    seen: dict[str, int] = {}
     for i, pt in enumerate(points):
         try:
-            out.append(cfg.replace(**pt))
+            c = cfg.replace(**pt)
         except ValidationError as exc:
             raise ValidationError(f"grid point {i} {pt}: {exc.parameter}", exc.value, exc.allowed) from exc
+        text = c.to_json()
+        if text in seen:
+            j = seen[text]
+            raise ValidationError(
+                "grid", f"points {j} {points[j]} and {i} {pt}",
+                "points that give different configurations",
+                hint="These two are the same configuration (a scalar is the pair of it on both axes); "
+                     "keep one of them.")
+        seen[text] = i
+        out.append(c)
     return out
 
 
@@ -149,27 +187,104 @@ def _meta_path(path: str) -> str:
     return path + ".meta.json"
 
 
-def _read_done(path: str, columns: list[str]) -> dict[str, dict]:
-    """Rows of an existing sweep file by key (complete rows only; a partial last line is cut off)."""
+def _lock_path(path: str) -> str:
+    d, base = os.path.split(os.path.abspath(path))
+    return os.path.join(d, f"{_io.LOCK_NAME}-{base}")
+
+
+_NUMERIC = [c for c in METRIC_COLUMNS if c not in ("status", "violation_where")]
+
+
+def _row_problem(row: list[str], columns: list[str], names: list[str]) -> str | None:
+    """Why a parsed CSV row is not a complete, consistent row of this sweep (None if it is)."""
+    if len(row) != len(columns):
+        return f"{len(row)} fields where the header has {len(columns)}"
+    rec = dict(zip(columns, row))
+    try:
+        values = {nm: json.loads(rec[nm]) for nm in names}
+    except ValueError:
+        return "a grid value that is not valid JSON"
+    try:
+        if point_key(values) != rec["key"]:
+            return f"the key {rec['key']!r} is not the key of its values {values}"
+    except ValidationError:
+        return f"grid values {values} that are not numbers, None, strings or lists"
+    if rec["status"] not in STATUS_NAMES.values():
+        return f"the status {rec['status']!r}, not one of {sorted(STATUS_NAMES.values())}"
+    for c in _NUMERIC:
+        try:
+            float(rec[c])
+        except ValueError:
+            return f"{c} = {rec[c]!r}, not a number"
+    return None
+
+
+def _read_done(path: str, columns: list[str], names: list[str]) -> dict[str, dict]:
+    """Rows of an existing sweep file by key; bad lines are quarantined and the file rewritten.
+
+    A partly written last line (no newline) is dropped; a line that is not valid UTF-8 CSV,
+    or whose fields are not a consistent row of this sweep, is appended to
+    ``path + ".quarantine"`` and named in a :class:`MalformedRowWarning`; a repeated key
+    keeps its first row. When anything was dropped the file is rewritten atomically.
+    """
+    import warnings
+
     with open(path, "rb") as f:
         data = f.read()
-    if data and not data.endswith(b"\n"):
-        cut = data.rfind(b"\n") + 1
-        with open(path, "r+b") as f:
-            f.truncate(cut)
-        data = data[:cut]
-    reader = csv.reader(io.StringIO(data.decode()))
-    try:
-        header = next(reader)
-    except StopIteration:
+    lines = data.split(b"\n")
+    partial = lines.pop()  # b"" when the file ends with a newline
+    if not lines:
+        if partial:
+            raise ValidationError("out", path, f"a sweep file with the header {columns}",
+                                  hint="It has no complete first line.")
         return {}
+    try:
+        header = next(csv.reader([lines[0].decode("utf-8").rstrip("\r")]))
+    except (UnicodeDecodeError, StopIteration, csv.Error):
+        header = None
     if header != columns:
         raise ValidationError("out", path, f"a sweep file with the columns {columns}",
                               hint=f"Its header is {header}: it was written by a different sweep.")
-    done = {}
-    for row in reader:
-        if len(row) == len(columns) and row[0] not in done:
-            done[row[0]] = dict(zip(columns, row))
+    done: dict[str, dict] = {}
+    keep = [lines[0]]
+    bad: list[tuple[int, bytes, str]] = []
+    dropped = bool(partial)
+    for lineno, raw in enumerate(lines[1:], start=2):
+        try:
+            rows = list(csv.reader([raw.decode("utf-8").rstrip("\r")]))
+        except UnicodeDecodeError as exc:
+            bad.append((lineno, raw, f"it is not valid UTF-8 ({exc.reason} at byte {exc.start})"))
+            continue
+        except csv.Error as exc:
+            bad.append((lineno, raw, f"it is not a CSV row ({exc})"))
+            continue
+        if not rows or rows == [[]]:
+            dropped = True  # an empty line
+            continue
+        why = _row_problem(rows[0], columns, names)
+        if why:
+            bad.append((lineno, raw, why))
+            continue
+        if rows[0][0] in done:
+            dropped = True
+            continue
+        done[rows[0][0]] = dict(zip(columns, rows[0]))
+        keep.append(raw)
+    if bad:
+        q = path + ".quarantine"
+        try:
+            with open(q, "rb") as f:
+                old = f.read()
+        except FileNotFoundError:
+            old = b""
+        with _io.atomic_file(q, "wb") as f:
+            f.write(old + b"".join(raw + b"\n" for _, raw, _ in bad))
+        for lineno, _raw, why in bad:
+            warnings.warn(f"{path}, line {lineno}: {why}. The row was moved to {q} and its point will be run again.",
+                          MalformedRowWarning, stacklevel=3)
+    if bad or dropped:
+        with _io.atomic_file(path, "wb") as f:
+            f.write(b"".join(raw + b"\n" for raw in keep))
     return done
 
 
@@ -394,80 +509,87 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
     meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names, "settings": settings,
             "points": points}
 
-    done: dict[str, dict] = {}
-    path = None
-    if out is not None:
-        path = os.fspath(out)
-        exists = os.path.exists(path)
-        if exists and not (resume or overwrite):
-            raise FileExistsError(f"{path} exists; pass resume=True to continue that sweep or overwrite=True to "
-                                  "replace it.")
-        if resume and exists:
-            _check_meta(path, meta)
-            done = _read_done(path, columns)
-            unknown = set(done) - set(keys)
-            if unknown:
-                raise ValidationError("grid", f"{len(unknown)} rows of {path} are not points of this grid",
-                                      "the grid of the sweep that wrote the file (or a superset of it)")
-        else:
-            d = os.path.dirname(os.path.abspath(path))
-            os.makedirs(d, exist_ok=True)
-            with open(path, "w", newline="") as f:
-                csv.writer(f).writerow(columns)
-            with open(_meta_path(path), "w") as f:
-                json.dump(meta, f, indent=1)
-    n_resumed = len(done)
-    pending = [k for k in keys if k not in done]
-    # chunks never mix n_nodes (a batch runs one structure)
-    pending.sort(key=lambda k: cfg_by_key[k].estimator.n_nodes)
-    chunks, cur = [], []
-    for k in pending:
-        if cur and (len(cur) == chunk_size or cfg_by_key[cur[0]].estimator.n_nodes != cfg_by_key[k].estimator.n_nodes):
+    with contextlib.ExitStack() as lock:
+        path = None
+        if out is not None:
+            path = os.fspath(out)
+            if os.path.isdir(path):
+                raise ValidationError("out", path, "the path of a CSV file (this is a directory)")
+            _io.check_writable(os.path.dirname(os.path.abspath(path)), "out")
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+            lock.enter_context(_io.output_lock(_lock_path(path), path))  # held until the table is read back
+        done: dict[str, dict] = {}
+        if path is not None:
+            exists = os.path.exists(path)
+            if exists and not (resume or overwrite):
+                raise FileExistsError(f"{path} exists; pass resume=True to continue that sweep or overwrite=True to "
+                                      "replace it.")
+            if resume and exists:
+                _check_meta(path, meta)
+                done = _read_done(path, columns, names)
+                unknown = set(done) - set(keys)
+                if unknown:
+                    raise ValidationError("grid", f"{len(unknown)} rows of {path} are not points of this grid",
+                                          "the grid of the sweep that wrote the file (or a superset of it)")
+            else:
+                # the header first, then the settings: a failure between leaves a header without
+                # rows and the old settings, which a resume with the old settings simply fills in
+                buf = io.StringIO()
+                csv.writer(buf).writerow(columns)
+                _io.atomic_write_text(path, buf.getvalue())
+                _io.atomic_write_text(_meta_path(path), json.dumps(meta, indent=1))
+        n_resumed = len(done)
+        pending = [k for k in keys if k not in done]
+        # chunks never mix n_nodes (a batch runs one structure)
+        pending.sort(key=lambda k: cfg_by_key[k].estimator.n_nodes)
+        chunks, cur = [], []
+        for k in pending:
+            if cur and (len(cur) == chunk_size or cfg_by_key[cur[0]].estimator.n_nodes != cfg_by_key[k].estimator.n_nodes):
+                chunks.append(cur)
+                cur = []
+            cur.append(k)
+        if cur:
             chunks.append(cur)
-            cur = []
-        cur.append(k)
-    if cur:
-        chunks.append(cur)
 
-    def payload(chunk):
-        return {"keys": chunk, "configs": [cfg_by_key[k].to_dict() for k in chunk],
-                "settings": {**settings, "parallel": client is None}}
+        def payload(chunk):
+            return {"keys": chunk, "configs": [cfg_by_key[k].to_dict() for k in chunk],
+                    "settings": {**settings, "parallel": client is None}}
 
-    mem_rows: dict[str, dict] = {}
-    written: set[str] = set(done)
-    bar = tqdm(total=len(keys), initial=n_resumed, desc="sweep", unit="pt", disable=not progress)
-    with contextlib.ExitStack() as stack:
-        stack.callback(bar.close)
-        f = stack.enter_context(open(path, "a", newline="")) if path is not None else None
-        writer = csv.writer(f) if f is not None else None
+        mem_rows: dict[str, dict] = {}
+        written: set[str] = set(done)
+        bar = tqdm(total=len(keys), initial=n_resumed, desc="sweep", unit="pt", disable=not progress)
+        with contextlib.ExitStack() as stack:
+            stack.callback(bar.close)
+            f = stack.enter_context(open(path, "a", newline="")) if path is not None else None
+            writer = csv.writer(f) if f is not None else None
 
-        def accept(rows):
-            fresh = [(k, r) for k, r in rows if k not in written]
-            for k, r in fresh:
-                written.add(k)
-                mem_rows[k] = r
-            if f is not None and fresh:
-                _write_rows(f, writer, names, by_key, fresh)
-            bar.update(len(fresh))
-            if callback is not None:
-                callback(len(written), len(keys))
+            def accept(rows):
+                fresh = [(k, r) for k, r in rows if k not in written]
+                for k, r in fresh:
+                    written.add(k)
+                    mem_rows[k] = r
+                if f is not None and fresh:
+                    _write_rows(f, writer, names, by_key, fresh)
+                bar.update(len(fresh))
+                if callback is not None:
+                    callback(len(written), len(keys))
 
-        if client is None:
-            for chunk in chunks:
-                accept(run_chunk(payload(chunk)))
-        else:
-            from distributed import as_completed
+            if client is None:
+                for chunk in chunks:
+                    accept(run_chunk(payload(chunk)))
+            else:
+                from distributed import as_completed
 
-            futures = [client.submit(run_chunk, payload(c), retries=int(retries), pure=False) for c in chunks]
-            for fut in as_completed(futures):
-                accept(fut.result())
+                futures = [client.submit(run_chunk, payload(c), retries=int(retries), pure=False) for c in chunks]
+                for fut in as_completed(futures):
+                    accept(fut.result())
 
-    missing = [k for k in keys if k not in written]
-    if missing:  # cannot happen unless a chunk returned fewer rows than points
-        raise RuntimeError(f"the sweep finished with {len(missing)} points without a result (first: {by_key[missing[0]]}).")
-    table = _assemble(path, names, keys, by_key, mem_rows)
-    return SweepResult(table=table, path=path, names=names, n_computed=len(mem_rows), n_resumed=n_resumed,
-                       info={"settings": settings, "chunks": len(chunks), "points": len(keys)})
+        missing = [k for k in keys if k not in written]
+        if missing:  # cannot happen unless a chunk returned fewer rows than points
+            raise RuntimeError(f"the sweep finished with {len(missing)} points without a result (first: {by_key[missing[0]]}).")
+        table = _assemble(path, names, keys, by_key, mem_rows)
+        return SweepResult(table=table, path=path, names=names, n_computed=len(mem_rows), n_resumed=n_resumed,
+                           info={"settings": settings, "chunks": len(chunks), "points": len(keys)})
 
 
 def _check_settings(s: dict) -> None:
@@ -483,10 +605,10 @@ def _check_settings(s: dict) -> None:
     _steps(T, dt)
     if s["t_from"] is None:
         s["t_from"] = min(0.5, T / 2)
-    try:
-        s["t_from"] = float(s["t_from"])
-    except (TypeError, ValueError):
-        raise ValidationError("t_from", s["t_from"], f"a number in [0, T = {T:g}]") from None
+    tf = s["t_from"]
+    if isinstance(tf, (bool, np.bool_)) or not isinstance(tf, (int, float, np.integer, np.floating)):
+        raise ValidationError("t_from", tf, f"a number in [0, T = {T:g}]")
+    s["t_from"] = float(tf)
     if not (0.0 <= s["t_from"] <= T):
         raise ValidationError("t_from", s["t_from"], f"a number in [0, T = {T:g}]")
 
@@ -495,8 +617,14 @@ def _check_meta(path: str, meta: dict) -> None:
     mp = _meta_path(path)
     if not os.path.exists(mp):
         raise ValidationError("out", path, f"a sweep file with its settings beside it ({mp} is missing)")
-    with open(mp) as f:
-        old = json.load(f)
+    try:
+        with open(mp, encoding="utf-8") as f:
+            old = json.load(f)
+    except (OSError, ValueError) as exc:
+        raise ValidationError("out", path, f"a sweep file whose settings file {mp} can be read",
+                              hint=f"Reading it fails ({exc}); pass overwrite=True (--force) to start again.") from None
+    if not isinstance(old, dict):
+        raise ValidationError("out", path, f"a sweep file whose settings file {mp} is a JSON object")
     for k in ("format", "names", "settings", "base_config"):
         if old.get(k) != json.loads(json.dumps(meta[k])):
             raise ValidationError(
