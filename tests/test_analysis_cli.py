@@ -2,6 +2,7 @@
 
 import argparse
 import csv
+import os
 import re
 
 import pytest
@@ -47,5 +48,38 @@ def test_analyze_writes_figures_and_tables(outdir):
 
 
 def test_analyze_refuses_to_overwrite(outdir, capsys):
-    assert _main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
+    assert _main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 2
     assert "--force" in capsys.readouterr().err
+
+
+def test_analyze_refuses_a_non_empty_directory_and_keeps_the_users_file(tmp_path, capsys):
+    (tmp_path / "floquet.csv").write_text("mine")
+    assert _main(["analyze", "--out", str(tmp_path), "--points", "1", "--quick"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert (tmp_path / "floquet.csv").read_text() == "mine" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "floquet.csv"]
+
+
+def test_a_failed_analysis_leaves_nothing_behind(tmp_path, monkeypatch):
+    from memsgyro_ctrl.analysis import report
+
+    def fail(*a, **k):
+        raise RuntimeError("injected failure after the first figure")
+
+    monkeypatch.setattr(report, "frozen_linearization", fail)
+    out = tmp_path / "a"
+    with pytest.raises(RuntimeError, match="injected"):
+        report.analyze(out=out, n_points=1, quick=True)
+    assert not out.exists() and os.listdir(tmp_path) == []  # no plant_bode.png, no staging left
+
+
+def test_forced_analysis_replaces_its_files_and_keeps_others(outdir, tmp_path):
+    import shutil
+
+    out = tmp_path / "b"
+    shutil.copytree(outdir, out)
+    (out / "notes.txt").write_text("mine")
+    (out / "floquet.csv").write_text("stale")
+    assert _main(["analyze", "--out", str(out), "--points", "2", "--quick", "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "floquet.csv").read_text() == (outdir / "floquet.csv").read_text()

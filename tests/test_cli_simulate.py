@@ -3,8 +3,7 @@
 import subprocess
 import sys
 
-import pytest
-
+import memsgyro_ctrl as mg
 from memsgyro_ctrl.cli import main
 
 
@@ -23,9 +22,14 @@ def test_simulate_reports_the_violation(capsys):
 def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
     p = tmp_path / "r.npz"
     assert main(["simulate", "--T", "0.01", "--save", str(p)]) == 0
-    with pytest.raises(FileExistsError):
-        main(["simulate", "--T", "0.01", "--save", str(p)])
-    assert main(["simulate", "--T", "0.01", "--save", str(p), "--force"]) == 0
+    before = p.read_bytes()
+    capsys.readouterr()
+    assert main(["simulate", "--T", "0.01", "--save", str(p)]) == 2  # refused before the run
+    captured = capsys.readouterr()
+    assert "--save" in captured.err and "--force" in captured.err and "Nothing was run" in captured.err
+    assert "complete" not in captured.out and p.read_bytes() == before
+    assert main(["simulate", "--T", "0.02", "--save", str(p), "--force"]) == 0
+    assert mg.SimulationResult.load(p).n == 201
 
 
 def test_python_dash_m_entry_point():

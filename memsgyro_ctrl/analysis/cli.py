@@ -1,40 +1,59 @@
-"""``memsgyro analyze``: the linear analysis (plant, frozen-time loops, Floquet, describing function)."""
+"""``memsgyro analyze``: the linear analysis (plant, frozen-time loops, Floquet, describing function).
+
+``--out DIR`` must be new or empty unless ``--force``. Everything is written into a staging
+directory beside DIR and moved into place when the whole analysis has succeeded, so a failed
+run leaves DIR as it was (see :func:`memsgyro_ctrl.analysis.report.analyze`).
+"""
 
 from __future__ import annotations
 
 import sys
 
+#: Largest --t-from in s: the analysis simulates the loop up to t_from plus one reference period at dt = 1e-5.
+MAX_T_FROM = 10.0
+#: Largest --points.
+MAX_POINTS = 1000
+
 
 def add_parser(subparsers) -> None:
+    from ..cli import nonneg_float, whole
+
     p = subparsers.add_parser("analyze", help="linearise the loop along its orbit; write figures and tables")
-    p.add_argument("--out", required=True, help="output directory for the PNG figures and CSV/Markdown tables")
+    p.add_argument("--out", required=True, help="output directory for the PNG figures and CSV/Markdown tables "
+                                                "(new or empty unless --force)")
     p.add_argument("--preset", default="paper", choices=["paper", "paper_as_printed"])
-    p.add_argument("--points", type=int, default=24, help="frozen-time points over one reference period (24)")
-    p.add_argument("--t-from", type=float, default=0.5, help="first point in s, after the funnel's transient (0.5)")
+    p.add_argument("--points", type=whole(1, MAX_POINTS), default=24,
+                   help="frozen-time points over one reference period (24)")
+    p.add_argument("--t-from", type=nonneg_float, default=0.5,
+                   help=f"first point in s, after the funnel's transient (0.5; at most {MAX_T_FROM:g})")
     p.add_argument("--quick", action="store_true", help="smaller grids; Floquet checked by grid refinement")
-    p.add_argument("--force", action="store_true", help="replace existing files in --out")
+    p.add_argument("--force", action="store_true", help="write into a non-empty --out, replacing the analysis's files")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    import os
-
     import memsgyro_ctrl as mg
 
+    from .. import _io
+    from ..cli import fail
     from .report import analyze
 
-    if args.points < 1:
-        print(f"memsgyro analyze: --points must be >= 1 (got {args.points}).", file=sys.stderr)
-        return 2
-    existing = [f for f in ("analysis_summary.md", "plant_bode.png") if os.path.exists(os.path.join(args.out, f))]
+    prog = "memsgyro analyze"
+    if not 0 <= args.t_from <= MAX_T_FROM:
+        return fail(prog, "--t-from", args.t_from, f"a time in [0, {MAX_T_FROM:g}] s",
+                    "The analysis simulates the loop up to t_from plus one reference period; the funnel's "
+                    "transient is over by 0.5 s.")
+    _io.check_writable(args.out, "--out")
+    existing = _io.listing(args.out)
     if existing and not args.force:
-        print(f"memsgyro analyze: {args.out} already holds {existing[0]}; pass --force to replace.", file=sys.stderr)
-        return 1
+        return fail(prog, "--out", args.out, "a new or empty directory",
+                    f"It holds {len(existing)} file(s), e.g. {existing[0]}; pass --force to write into it (the "
+                    "analysis's files are replaced, others kept). Nothing was written.")
     cfg = getattr(mg.presets, args.preset)()
     try:
         r = analyze(cfg, args.out, n_points=args.points, t_from=args.t_from, quick=args.quick, verbose=True)
     except mg.SimulationError as exc:
-        print(f"memsgyro analyze: {exc}", file=sys.stderr)
+        print(f"{prog}: {' '.join(str(exc).split())}", file=sys.stderr)
         return 1
     res, s = r["resonances"], r["floquet"].summary()
     print(f"resonances (Bode peaks) {res.peaks[0]:.5f}, {res.peaks[1]:.5f} rad/s; sqrt(eig K) "

@@ -16,7 +16,7 @@ from .floquet import orbit_floquet
 from .linearize import frozen_linearization
 from .plant import coriolis_coupling, resonances
 
-__all__ = ["FIGURES", "analyze", "describing_function_checks", "quantized_spectrum"]
+__all__ = ["FIGURES", "OUTPUTS", "analyze", "describing_function_checks", "quantized_spectrum"]
 
 #: The figures :func:`analyze` writes, by file name.
 FIGURES = ("plant_bode.png", "loop_bode.png", "margins_along_orbit.png", "circle_check.png",
@@ -84,7 +84,7 @@ def _lc_summary(rows, n_points):
 
 
 def _write_csv(path, rows):
-    with open(path, "w", newline="") as fh:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
         w.writeheader()
         w.writerows(rows)
@@ -116,7 +116,9 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     cfg : Config, optional
         Default ``presets.paper()``.
     out : path
-        Output directory (created).
+        Output directory. Everything is written into a staging directory beside it and moved
+        into place when the whole analysis has succeeded (one rename when ``out`` does not
+        exist or is empty), so a failed run leaves ``out`` as it was.
     n_points : int
         Points of the frozen-time linearisation over one reference period from ``t_from``.
     t_from : float
@@ -124,7 +126,8 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     quick : bool
         Smaller grids: the Floquet check by grid refinement instead of Radau, fewer steps.
     overwrite : bool
-        Replace existing files.
+        Replace the analysis's files in an existing ``out`` (other files there are kept). When
+        False, an ``out`` holding any of them is refused before any work.
     verbose : bool
         Print progress.
 
@@ -140,29 +143,46 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
 
     if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo"):
         matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from ..presets import paper
-    from . import plots
 
     cfg = paper() if cfg is None else cfg
     if not isinstance(cfg, Config):
         raise ValidationError("cfg", type(cfg).__name__, "a memsgyro_ctrl.Config")
-    out = os.fspath(out)
-    os.makedirs(out, exist_ok=True)
+    from .. import _io
+
+    out = os.path.abspath(os.fspath(out))
+    _io.check_writable(out, "out")
+    _io.recover_directory(out)
+    clash = sorted(set(_io.listing(out)) & set(OUTPUTS))
+    if clash and not overwrite:
+        raise FileExistsError(f"{os.path.join(out, clash[0])} exists; pass overwrite=True (or --force) to replace "
+                              "the analysis's files. Nothing was written.")
+    with _io.staging_directory(out) as stage:
+        say = (lambda msg: print(msg, flush=True)) if verbose else None
+        result = _analyze_into(stage, out, cfg, n_points, t_from, quick, say=say)
+        _io.publish_directory(stage, out, remove=OUTPUTS)  # an earlier analysis's table left out this time goes
+    return result
+
+
+#: Every file :func:`analyze` may write (the tables are left out when they have no rows).
+OUTPUTS = FIGURES + ("resonances.csv", "frozen_margins.csv", "describing_function.csv", "floquet.csv",
+                     "limit_cycles.csv", "quantized_spectrum.csv", "analysis_summary.md")
+
+
+def _analyze_into(stage, out, cfg, n_points, t_from, quick, say=None):
+    """The analysis, its files written into ``stage``; the paths returned are those in ``out``."""
+    import matplotlib.pyplot as plt
+
+    from . import plots
+
     files = []
 
     def save(fig, name):
-        path = os.path.join(out, name)
-        if os.path.exists(path) and not overwrite:
-            raise FileExistsError(f"{path} exists; pass overwrite=True (or --force) to replace it.")
-        fig.savefig(path, dpi=120)
+        fig.savefig(os.path.join(stage, name), dpi=120)
         plt.close(fig)
-        files.append(path)
+        files.append(os.path.join(out, name))
 
-    def say(msg):
-        if verbose:
-            print(msg, flush=True)
+    say = say or (lambda msg: None)
 
     say("plant ...")
     res = resonances(cfg)
@@ -201,9 +221,8 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
                        ("limit_cycles.csv", lc_rows), ("quantized_spectrum.csv", sp_rows)):
         if not rows:
             continue
-        path = os.path.join(out, name)
-        _write_csv(path, rows)
-        files.append(path)
+        _write_csv(os.path.join(stage, name), rows)
+        files.append(os.path.join(out, name))
 
     s = of.summary()
     eta = fl.eta
@@ -246,9 +265,8 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
                    "main line [rad/s]"]),
         "",
     ]
-    path = os.path.join(out, "analysis_summary.md")
-    with open(path, "w") as fh:
+    with open(os.path.join(stage, "analysis_summary.md"), "w", encoding="utf-8") as fh:
         fh.write("\n".join(md))
-    files.append(path)
+    files.append(os.path.join(out, "analysis_summary.md"))
     return {"resonances": res, "frozen": fl, "floquet": of, "df": df_rows, "limit_cycles": lc_rows,
             "spectrum": sp_rows, "files": files}

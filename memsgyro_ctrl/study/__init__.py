@@ -23,11 +23,10 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sys
-import tempfile
 import time
 
+from .. import _io
 from ..errors import ValidationError
 from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
 from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
@@ -63,7 +62,9 @@ def _check_out(out, force: bool) -> tuple[str, list[str]]:
     out = os.path.abspath(os.fspath(out))
     if os.path.exists(out) and not os.path.isdir(out):
         raise ValidationError("out", out, "a directory (this path is a file)", hint="Choose another --out.")
-    existing = _existing_files(out) if os.path.isdir(out) else []
+    _io.check_writable(out, "out")  # before the work, not after it
+    _io.recover_directory(out)  # what a killed run left beside out: stale staging, a half-done swap
+    existing = _io.listing(out)
     if existing and not force:
         shown = ", ".join(existing[:5]) + (" ..." if len(existing) > 5 else "")
         raise ValidationError(
@@ -86,8 +87,20 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
               command: str | None = None, log=None) -> dict:
     """Run the study and write its figures, tables, runs and ``report.md`` into ``out``.
 
-    Everything is first written into a staging directory next to ``out`` and moved into
-    ``out`` only when the whole study has succeeded, so a failed run leaves ``out`` as it was.
+    Everything is first written into a staging directory next to ``out``
+    (``.NAME.staging-PID-*``) and moved into place only when the whole study has succeeded,
+    so a failed run leaves ``out`` as it was:
+
+    - when ``out`` does not exist (or is empty) the staging directory becomes ``out`` in one
+      rename: ``out`` is either absent or complete;
+    - with ``force`` into a non-empty ``out``, the new directory is completed first (the
+      files this study keeps from ``out`` are linked into it), then ``out`` is renamed aside
+      and the new one renamed into place. ``out`` holds the old study or the new one, never a
+      mix; if the second rename fails the first is undone, and a run killed between the two
+      leaves the old directory as ``.NAME.old-PID-*``, which the next run renames back.
+
+    Staging directories left by a killed run are removed by the next run. Whether ``out``
+    can be written is checked before any simulation is run.
 
     Parameters
     ----------
@@ -98,7 +111,8 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
     force : bool
         Write into a non-empty ``out``: files of the same name are replaced, files of an
         earlier study (listed in its ``manifest.json``) that this study does not write are
-        removed, any other file is left alone; each group is reported.
+        removed, any other file is kept unchanged; each group is reported. The replacement
+        is all or nothing (see above).
     progress : bool
         Show a progress bar (tqdm, on stderr).
     settings : StudySettings, optional
@@ -135,55 +149,46 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
         bar.set_postfix_str(desc[:48], refresh=False)
         bar.update(1)
 
-    parent = os.path.dirname(out)
-    os.makedirs(parent, exist_ok=True)
-    stage = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.staging-", dir=parent)
     try:
-        study = run_study(settings, progress=tick)
-        for sub in ("figures", "tables", "runs"):
-            os.makedirs(os.path.join(stage, sub))
-        tabs = make_tables(study)
-        for stem, df in tabs.items():
-            df.to_csv(os.path.join(stage, "tables", f"{stem}.csv"), index=False)
+        with _io.staging_directory(out) as stage:
+            study = run_study(settings, progress=tick)
+            for sub in ("figures", "tables", "runs"):
+                os.makedirs(os.path.join(stage, sub))
+            tabs = make_tables(study)
             from .tables import to_markdown
-            with open(os.path.join(stage, "tables", f"{stem}.md"), "w", encoding="utf-8") as fh:
-                fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
-        tick("tables")
-        t0 = time.perf_counter()
-        make_figures(study, os.path.join(stage, "figures"), progress=tick)
-        t_fig = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for name, res in study.runs.items():
-            res.save(os.path.join(stage, "runs", f"{name}.npz"))
-        t_runs = time.perf_counter() - t0
-        tick("raw runs")
-        claim_list = claims(study, tabs)
-        elapsed = dict(study.wall_times, figures_s=t_fig, runs_files_s=t_runs, total_s=time.perf_counter() - t_start)
-        with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
-            fh.write(render_report(study, tabs, claim_list, command, elapsed))
-        files = {f: os.path.getsize(os.path.join(stage, f)) for f in _existing_files(stage)}
-        manifest = {"format": "memsgyro_ctrl.study/1", "settings": {k: getattr(settings, k) for k in (
-            "T", "dt", "t_steady", "node_counts", "main_mode", "timing_iters", "timing_repeats", "name")},
-            "command": command, "files": files | {MANIFEST: 0}, "claims": claim_list, "elapsed_s": elapsed}
-        with open(os.path.join(stage, MANIFEST), "w", encoding="utf-8") as fh:
-            json.dump(manifest, fh, indent=1, default=str)
-        bar.close()
-        # -- move into place
-        previous = _previous_manifest(out) if existing else set()
-        new_files = set(_existing_files(stage))
-        replaced = sorted(set(existing) & new_files)
-        removed = sorted((set(existing) & previous) - new_files)
-        kept = sorted(set(existing) - new_files - previous)
-        os.makedirs(out, exist_ok=True)
-        for f in removed:
-            os.remove(os.path.join(out, f))
-        for f in sorted(new_files):
-            dst = os.path.join(out, f)
-            os.makedirs(os.path.dirname(dst), exist_ok=True)
-            os.replace(os.path.join(stage, f), dst)
+
+            for stem, df in tabs.items():
+                df.to_csv(os.path.join(stage, "tables", f"{stem}.csv"), index=False)
+                with open(os.path.join(stage, "tables", f"{stem}.md"), "w", encoding="utf-8") as fh:
+                    fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
+            tick("tables")
+            t0 = time.perf_counter()
+            make_figures(study, os.path.join(stage, "figures"), progress=tick)
+            t_fig = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            for name, res in study.runs.items():
+                res.save(os.path.join(stage, "runs", f"{name}.npz"))
+            t_runs = time.perf_counter() - t0
+            tick("raw runs")
+            claim_list = claims(study, tabs)
+            elapsed = dict(study.wall_times, figures_s=t_fig, runs_files_s=t_runs,
+                           total_s=time.perf_counter() - t_start)
+            with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
+                fh.write(render_report(study, tabs, claim_list, command, elapsed))
+            files = {f: os.path.getsize(os.path.join(stage, f)) for f in _existing_files(stage)}
+            manifest = {"format": "memsgyro_ctrl.study/1", "settings": {k: getattr(settings, k) for k in (
+                "T", "dt", "t_steady", "node_counts", "main_mode", "timing_iters", "timing_repeats", "name")},
+                "command": command, "files": files | {MANIFEST: 0}, "claims": claim_list, "elapsed_s": elapsed}
+            with open(os.path.join(stage, MANIFEST), "w", encoding="utf-8") as fh:
+                json.dump(manifest, fh, indent=1, default=str)
+            bar.close()
+            # -- move into place: one rename, or an all-or-nothing swap with --force
+            previous = _previous_manifest(out) if existing else set()
+            new_files = set(_existing_files(stage))
+            moved = _io.publish_directory(stage, out, remove=previous - new_files)
+            replaced, removed, kept = moved["replaced"], moved["removed"], moved["kept"]
     finally:
         bar.close()
-        shutil.rmtree(stage, ignore_errors=True)
     elapsed["total_s"] = time.perf_counter() - t_start
     if replaced:
         log(f"replaced {len(replaced)} file(s) of the same name already in {out}"

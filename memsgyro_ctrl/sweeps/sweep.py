@@ -373,7 +373,7 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
     table : pandas.DataFrame
         A sweep table (``SweepResult.table``).
     path : str, optional
-        Write the figure there (PNG); refuses nothing: the caller chooses the path.
+        Write the figure there (PNG, atomically); refuses nothing: the caller chooses the path.
     x, y : str
         Metric names without the axis suffix (``transmissions``, ``steady_std``, ``steady_max`` ...).
     label_by : list of str, optional
@@ -413,7 +413,9 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
     fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
     fig.tight_layout()
     if path is not None:
-        fig.savefig(os.fspath(path), dpi=130)
+        from .._io import atomic_savefig
+
+        atomic_savefig(fig, path, dpi=130)
         plt.close(fig)
     return fig
 
