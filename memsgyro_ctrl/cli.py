@@ -218,8 +218,20 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def report_error(prog: str, exc: BaseException) -> int:
-    """Print ``exc`` as one line on stderr and return its exit status."""
+def _options_of(parser: argparse.ArgumentParser, command: str) -> dict:
+    """``dest -> --option`` of a subcommand, so that an API error's parameter is shown as its option."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            return {a.dest: a.option_strings[-1] for a in action.choices[command]._actions if a.option_strings}
+    return {}  # pragma: no cover
+
+
+def report_error(prog: str, exc: BaseException, options: dict | None = None) -> int:
+    """Print ``exc`` as one line on stderr and return its exit status.
+
+    ``options`` (``dest -> --option``) renames the parameter of a ``ValidationError`` raised by
+    the API (``t_from``) to the option the user typed (``--t-from``).
+    """
     from .errors import OutputLockedError, SimulationError, ValidationError
 
     if isinstance(exc, KeyboardInterrupt):
@@ -230,6 +242,9 @@ def report_error(prog: str, exc: BaseException) -> int:
         return 1
     if isinstance(exc, (ValidationError, OutputLockedError)):
         msg = _one_line(exc)
+        param = getattr(exc, "parameter", None)
+        if options and param in options and msg.startswith(f"{param}:"):
+            msg = options[param] + msg[len(param):]
     elif isinstance(exc, OSError) and exc.strerror:
         where = f"{exc.filename}: " if exc.filename else ""
         msg = f"{where}{exc.strerror}" + (f" (-> {exc.filename2})" if exc.filename2 else "")
@@ -275,7 +290,7 @@ def main(argv=None) -> int:
         except BaseException as exc:
             if debug or isinstance(exc, SystemExit):
                 raise
-            return report_error(prog, exc)
+            return report_error(prog, exc, _options_of(parser, args.command))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -30,7 +30,10 @@ def _run(args) -> int:
     try:
         reproduce(args.out, quick=args.quick, force=args.force, progress=not args.no_progress, command=cmd)
     except ValidationError as exc:
-        print(f"memsgyro reproduce: error: {exc}", file=sys.stderr)
+        msg = " ".join(str(exc).split())
+        if msg.startswith("out:"):
+            msg = "--" + msg
+        print(f"memsgyro reproduce: error: {msg}", file=sys.stderr)
         return 2
     except SimulationError as exc:  # pragma: no cover - the study stops runs cleanly; kept for safety
         print(f"memsgyro reproduce: the study could not be completed: {exc}", file=sys.stderr)
