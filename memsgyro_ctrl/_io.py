@@ -70,6 +70,16 @@ def _fsync_dir(path: str) -> None:
 
 
 # ----------------------------------------------------------------------------- files
+def _mode_for(path: str) -> int:
+    """The permissions of the file being replaced, or those of a new file under the umask."""
+    try:
+        return os.stat(path).st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
+
+
 @contextlib.contextmanager
 def atomic_file(path, mode: str = "wb", encoding: str | None = None, newline: str | None = None):
     """Open a temporary file beside ``path``; on success it replaces ``path`` in one rename.
@@ -96,6 +106,7 @@ def atomic_file(path, mode: str = "wb", encoding: str | None = None, newline: st
     d, base = os.path.split(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=".tmp", dir=d)
     try:
+        os.chmod(tmp, _mode_for(path))  # mkstemp makes 0600; the file gets the mode open() would give it
         if mode == "wb":
             fh = os.fdopen(fd, "wb")
         else:

@@ -187,6 +187,19 @@ def _meta_path(path: str) -> str:
     return path + ".meta.json"
 
 
+def _has_rows(path: str) -> bool:
+    """Whether ``path`` exists and holds more than a header line."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 16)
+    except FileNotFoundError:
+        return False
+    except IsADirectoryError:  # pragma: no cover - refused earlier
+        return True
+    first = head.find(b"\n")
+    return first >= 0 and len(head) > first + 1
+
+
 def _lock_path(path: str) -> str:
     d, base = os.path.split(os.path.abspath(path))
     return os.path.join(d, f"{_io.LOCK_NAME}-{base}")
@@ -522,7 +535,7 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
             lock.enter_context(_io.output_lock(_lock_path(path), path))  # held until the table is read back
         done: dict[str, dict] = {}
         if path is not None:
-            exists = os.path.exists(path)
+            exists = _has_rows(path)  # a file with a header and no rows holds nothing to keep
             if exists and not (resume or overwrite):
                 raise FileExistsError(f"{path} exists; pass resume=True to continue that sweep or overwrite=True to "
                                       "replace it.")
