@@ -165,7 +165,8 @@ def _run_simulate(args) -> int:
                         "Pass --force to replace it, or choose another path. Nothing was run.")
     n_steps = args.T / args.dt
     samples = n_steps / args.stride + 1
-    ne = 1 if args.estimator == "mlp" else mg.presets.paper().estimator.n_nodes
+    cfg = getattr(mg.presets, args.preset)()
+    ne = 1 if args.estimator == "mlp" else cfg.estimator.n_nodes
     need = samples * 8 * (_VALUES_PER_SAMPLE + 4 * ne)
     avail = available_memory()
     if avail is not None and need > avail / 2:
@@ -174,7 +175,6 @@ def _run_simulate(args) -> int:
                     f"{_size(avail)} available)",
                     f"With --dt {args.dt:g} the run records {samples:.3g} samples, about {_size(need)}; shorten --T, "
                     f"or record every k-th sample with --stride k (stride= of mg.simulate), e.g. --stride {stride}.")
-    cfg = getattr(mg.presets, args.preset)()
     q = None if args.quantizer == "none" else args.quantizer
     extra = {"max_wall_time": args.max_wall_time} if args.engine == "control" else {}
     mode = args.mode or ("continuous" if args.engine == "control" else "sampled")

@@ -3,6 +3,7 @@
 import argparse
 import csv
 import os
+import pathlib
 import re
 
 import pytest
@@ -73,13 +74,25 @@ def test_a_failed_analysis_leaves_nothing_behind(tmp_path, monkeypatch):
     assert not out.exists() and os.listdir(tmp_path) == []  # no plant_bode.png, no staging left
 
 
-def test_forced_analysis_replaces_its_files_and_keeps_others(outdir, tmp_path):
+def test_forced_analysis_replaces_its_files_and_keeps_others(outdir, tmp_path, monkeypatch):
     import shutil
+
+    from memsgyro_ctrl.analysis import report
 
     out = tmp_path / "b"
     shutil.copytree(outdir, out)
     (out / "notes.txt").write_text("mine")
-    (out / "floquet.csv").write_text("stale")
-    assert _main(["analyze", "--out", str(out), "--points", "2", "--quick", "--force"]) == 0
+
+    def fresh(stage, out_, *a, **k):  # the analysis itself is tested above: here only its files
+        for name in report.OUTPUTS:
+            if name != "limit_cycles.csv":  # a table with no rows this time is not written
+                (pathlib.Path(stage) / name).write_text("new " + name)
+        return {"files": []}
+
+    monkeypatch.setattr(report, "_analyze_into", fresh)
+    report.analyze(out=out, overwrite=True)
     assert (out / "notes.txt").read_text() == "mine"
-    assert (out / "floquet.csv").read_text() == (outdir / "floquet.csv").read_text()
+    assert (out / "floquet.csv").read_text() == "new floquet.csv"
+    assert not (out / "limit_cycles.csv").exists()  # the earlier analysis's table does not linger
+    with pytest.raises(FileExistsError, match="overwrite=True"):
+        report.analyze(out=out, overwrite=False)

@@ -48,14 +48,6 @@ __all__ = [
 MANIFEST = "manifest.json"
 
 
-def _existing_files(out: str) -> list[str]:
-    found = []
-    for root, _dirs, files in os.walk(out):
-        for f in files:
-            found.append(os.path.relpath(os.path.join(root, f), out))
-    return sorted(found)
-
-
 def _check_out(out, force: bool) -> tuple[str, list[str]]:
     if out is None or str(out) == "":
         raise ValidationError("out", out, "a directory path")
@@ -175,7 +167,7 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
                            total_s=time.perf_counter() - t_start)
             with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
                 fh.write(render_report(study, tabs, claim_list, command, elapsed))
-            files = {f: os.path.getsize(os.path.join(stage, f)) for f in _existing_files(stage)}
+            files = {f: os.path.getsize(os.path.join(stage, f)) for f in _io.listing(stage)}
             manifest = {"format": "memsgyro_ctrl.study/1", "settings": {k: getattr(settings, k) for k in (
                 "T", "dt", "t_steady", "node_counts", "main_mode", "timing_iters", "timing_repeats", "name")},
                 "command": command, "files": files | {MANIFEST: 0}, "claims": claim_list, "elapsed_s": elapsed}
@@ -184,7 +176,7 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
             bar.close()
             # -- move into place: one rename, or an all-or-nothing swap with --force
             previous = _previous_manifest(out) if existing else set()
-            new_files = set(_existing_files(stage))
+            new_files = set(_io.listing(stage))
             moved = _io.publish_directory(stage, out, remove=previous - new_files)
             replaced, removed, kept = moved["replaced"], moved["removed"], moved["kept"]
     finally:

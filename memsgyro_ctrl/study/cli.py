@@ -17,7 +17,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (new or empty unless --force)")
     p.add_argument("--quick", action="store_true", help="a smaller study for tests (0.3 s runs, 3 node counts)")
     p.add_argument("--force", action="store_true",
-                   help="write into a non-empty DIR: replace the study's files, report anything else found there")
+                   help="write into a non-empty DIR: replace the study's files, keep and report anything else "
+                        "found there; all or nothing (DIR holds the old study or the new one)")
     p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     p.set_defaults(func=_run)
 
