@@ -453,7 +453,7 @@ def test_sweep_killed_in_the_middle_of_a_row_resumes_exactly(reference, tmp_path
 
 def _lines(reference):
     with open(reference.path, "rb") as f:
-        return f.read().split(b"\n")[:-1]
+        return [line.rstrip(b"\r") for line in f.read().split(b"\n")[:-1]]  # csv writes \r\n
 
 
 def _bad(line: bytes, how: str) -> bytes:
