@@ -14,7 +14,15 @@ from . import blocks, kernels, metrics, presets, signals
 from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
 from .compiler import CompiledDiagram, compile
-from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
+from .errors import (
+    DivergenceError,
+    FileFormatError,
+    FunnelViolation,
+    NonFiniteStateError,
+    OutputLockedError,
+    SimulationError,
+    ValidationError,
+)
 from .params import (
     Config,
     DisturbanceParams,
@@ -61,12 +69,14 @@ __all__ = [
     "DisturbanceParams",
     "DivergenceError",
     "EstimatorParams",
+    "FileFormatError",
     "FunnelParams",
     "FunnelViolation",
     "KernelBlock",
     "LawParams",
     "MonteCarloResult",
     "NonFiniteStateError",
+    "OutputLockedError",
     "PhysicalGyro",
     "PlantParams",
     "QuantizerParams",

@@ -240,29 +240,49 @@ class SimulationResult:
     def save(self, path, overwrite: bool = False) -> str:
         """Write the run as a compressed ``.npz`` (arrays plus JSON metadata; no pickle).
 
-        Refuses to replace an existing file unless ``overwrite=True``.
+        The file is written atomically: into a temporary file beside ``path``, flushed to disk
+        and renamed over ``path``, so that an interrupted save leaves the old file (or no file)
+        and never a partial one.
+
+        Raises
+        ------
+        FileExistsError
+            ``path`` exists and ``overwrite`` is False.
+        FileNotFoundError
+            The directory of ``path`` does not exist.
         """
+        from ._io import atomic_file
+
         path = os.fspath(path)
         if not path.endswith(".npz"):
             path += ".npz"
         if os.path.exists(path) and not overwrite:
             raise FileExistsError(f"{path} exists; pass overwrite=True to replace it.")
-        np.savez_compressed(path, meta=np.array(json.dumps(self._meta(), default=_json_default)), t=self.t,
-                            states=self.states, outputs=self.outputs)
+        with atomic_file(path, "wb") as fh:
+            np.savez_compressed(fh, meta=np.array(json.dumps(self._meta(), default=_json_default)), t=self.t,
+                                states=self.states, outputs=self.outputs)
         return path
 
     @classmethod
     def load(cls, path) -> SimulationResult:
-        """Read a run written by :meth:`save` (``allow_pickle=False``)."""
-        with np.load(os.fspath(path), allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != FORMAT:
-                raise ValidationError("path", os.fspath(path), "a file written by SimulationResult.save")
-            t, states, outputs = z["t"], z["states"], z["outputs"]
-        cfg = None if meta["config"] is None else Config.from_dict(meta["config"])
-        return cls(t, states, outputs, meta["state_labels"], meta["state_names"], meta["output_labels"], cfg,
-                   meta["controller"], meta["estimator"], meta["quantizer"], meta["engine"], meta["mode"], meta["dt"],
-                   meta["violation"], meta["info"], meta.get("system_name", ""))
+        """Read a run written by :meth:`save` (``allow_pickle=False``), checking all of it.
+
+        Raises
+        ------
+        FileNotFoundError
+            ``path`` does not exist.
+        FileFormatError
+            For every other way the file can be wrong, naming the file and what is wrong:
+            not a zip archive (empty, truncated, a text file), a corrupted member, a missing
+            array, an array of the wrong shape or type, missing or invalid metadata.
+        """
+        from ._io import read_npz, saved_run_fields
+
+        path = os.fspath(path)
+        f = saved_run_fields(path, read_npz(path), FORMAT)
+        return cls(f["t"], f["states"], f["outputs"], f["state_labels"], f["state_names"], f["output_labels"],
+                   f["config"], f["controller"], f["estimator"], f["quantizer"], f["engine"], f["mode"], f["dt"],
+                   f["violation"], f["info"], f["system_name"])
 
 
 def _json_default(o):

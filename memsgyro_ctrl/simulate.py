@@ -25,9 +25,12 @@ MODES = ("continuous", "sampled")
 
 # ----------------------------------------------------------------------------- validation
 def _check_positive(name, value, allowed="a finite number > 0"):
+    """``value`` as a float if it is a real number (not a bool, not a string), finite and > 0."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValidationError(name, value, allowed, hint="Give a number (not a string or a bool).")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except OverflowError:
         raise ValidationError(name, value, allowed) from None
     if not (math.isfinite(x) and x > 0):
         raise ValidationError(name, value, allowed)

@@ -17,7 +17,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (new or empty unless --force)")
     p.add_argument("--quick", action="store_true", help="a smaller study for tests (0.3 s runs, 3 node counts)")
     p.add_argument("--force", action="store_true",
-                   help="write into a non-empty DIR: replace the study's files, report anything else found there")
+                   help="write into a non-empty DIR: replace the study's files, keep and report anything else "
+                        "found there; all or nothing (DIR holds the old study or the new one)")
     p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     p.set_defaults(func=_run)
 
@@ -30,7 +31,10 @@ def _run(args) -> int:
     try:
         reproduce(args.out, quick=args.quick, force=args.force, progress=not args.no_progress, command=cmd)
     except ValidationError as exc:
-        print(f"memsgyro reproduce: error: {exc}", file=sys.stderr)
+        msg = " ".join(str(exc).split())
+        if msg.startswith("out:"):
+            msg = "--" + msg
+        print(f"memsgyro reproduce: error: {msg}", file=sys.stderr)
         return 2
     except SimulationError as exc:  # pragma: no cover - the study stops runs cleanly; kept for safety
         print(f"memsgyro reproduce: the study could not be completed: {exc}", file=sys.stderr)
