@@ -27,7 +27,7 @@ for n in (5, 10, 20, 50):
         res = mg.simulate(cfg_n, T=1.0, dt=1e-4, mode="sampled", estimator=est)
         std = mg.metrics.steady_std(res, t_from=0.5)
         rows.append({"estimator": label, "nodes": n, "adapted parameters": 2 * res.est_state.shape[2],
-                     "steady_std_e_p1": std[0], "steady_std_e_p2": std[1],
+                     "steady_std_e_p[0]": std[0], "steady_std_e_p[1]": std[1],
                      "update_time_ns": 1e9 * update_time(est, n, n_iter=50_000, repeats=3)})
 table = pd.DataFrame(rows)
 print(table.to_string(index=False))

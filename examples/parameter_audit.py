@@ -29,7 +29,7 @@ for label, cfg in configs.items():
     runs[label] = res
     v = res.violation
     print(f"{label:34s}", "stays inside the funnel" if v is None else
-          f"leaves the funnel at t = {v['t']:.4g} s on axis {v['axis']}, zeta = {v['zeta']:.4f}")
+          f"leaves the funnel at t = {v['t']:.4g} s on axis {v['axis']} ({('drive', 'sense')[v['axis']]}), zeta = {v['zeta']:.4f}")
 
 # Without on_violation="stop" the printed table fails loudly:
 try:

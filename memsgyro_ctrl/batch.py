@@ -42,11 +42,13 @@ RECORDS = ("full", "metrics")
 STATUS_NAMES = {_eng.STATUS_OK: "ok", _eng.STATUS_FUNNEL: "funnel", _eng.STATUS_NONFINITE: "nonfinite",
                 _eng.STATUS_DIVERGED: "diverged"}
 
-#: Columns of the metrics table, in order (``_1`` drive axis, ``_2`` sense axis).
+#: Columns of the metrics table, in order. Per-axis figures are indexed as python-control
+#: indexes signals, ``[0]`` the drive axis and ``[1]`` the sense axis (``steady_std[1]``).
 METRIC_COLUMNS = (
     "status", "t_violation", "violation_axis", "violation_where", "violation_value",
-    "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
-    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2", "steady_points", "guarded_evaluations",
+    *(f"{name}[{i}]" for name in ("transmissions", "steady_std", "steady_max", "funnel_margin", "peak_u")
+      for i in (0, 1)),
+    "steady_points", "guarded_evaluations",
 )
 
 #: Full records above this many bytes are refused (use ``record="metrics"``).
@@ -62,7 +64,8 @@ class BatchResult:
     metrics : pandas.DataFrame
         One row per scenario (index ``0 .. B-1``), columns ``METRIC_COLUMNS``: ``status``
         (``"ok"``, ``"funnel"``, ``"nonfinite"``, ``"diverged"``), ``t_violation`` (s, NaN
-        when ok), ``violation_axis`` (1 or 2 for a funnel violation, else 0),
+        when ok), ``violation_axis`` (0 drive or 1 sense for a funnel violation, -1 when the
+        run did not leave the funnel),
         ``violation_where`` (the state or axis named), ``violation_value`` (zeta for the
         funnel), then the figures of merit per axis. ``steady_std``/``steady_max`` are NaN
         exactly when ``steady_points`` is 0 (the run stopped before ``t_from``).
@@ -145,19 +148,19 @@ def metrics_row(out: np.ndarray, dt: float, estimator: str, cfg: Config) -> dict
     E = _eng
     status = int(out[E.M_STATUS])
     failed = status != E.STATUS_OK
-    return {
+    row = {
         "status": STATUS_NAMES[status],
         "t_violation": float(out[E.M_STEP]) * dt if failed else math.nan,
-        "violation_axis": int(out[E.M_WHERE]) + 1 if status == E.STATUS_FUNNEL else 0,
+        "violation_axis": int(out[E.M_WHERE]) if status == E.STATUS_FUNNEL else -1,
         "violation_where": _where_name(status, int(out[E.M_WHERE]), estimator, cfg),
         "violation_value": float(out[E.M_VALUE]) if failed else math.nan,
-        "transmissions_1": int(out[E.M_TRANS]), "transmissions_2": int(out[E.M_TRANS + 1]),
-        "steady_std_1": float(out[E.M_STD]), "steady_std_2": float(out[E.M_STD + 1]),
-        "steady_max_1": float(out[E.M_MAX]), "steady_max_2": float(out[E.M_MAX + 1]),
-        "funnel_margin_1": float(out[E.M_MARGIN]), "funnel_margin_2": float(out[E.M_MARGIN + 1]),
-        "peak_u_1": float(out[E.M_PEAKU]), "peak_u_2": float(out[E.M_PEAKU + 1]),
-        "steady_points": int(out[E.M_NSTEADY]), "guarded_evaluations": int(out[E.M_GUARDED]),
     }
+    for name, m, kind in (("transmissions", E.M_TRANS, int), ("steady_std", E.M_STD, float),
+                          ("steady_max", E.M_MAX, float), ("funnel_margin", E.M_MARGIN, float),
+                          ("peak_u", E.M_PEAKU, float)):
+        row[f"{name}[0]"], row[f"{name}[1]"] = kind(out[m]), kind(out[m + 1])
+    row["steady_points"], row["guarded_evaluations"] = int(out[E.M_NSTEADY]), int(out[E.M_GUARDED])
+    return row
 
 
 def _row_from_result(res, t_from: float) -> dict:
@@ -172,21 +175,19 @@ def _row_from_result(res, t_from: float) -> dict:
     fm = _metrics.funnel_margin(res)
     pu = np.abs(res.u).max(axis=0)
     if v is None:
-        where, axis, value = "", 0, math.nan
+        where, axis, value = "", -1, math.nan
     elif v["kind"] == "funnel":
-        where, axis, value = f"zeta[{v['axis'] - 1}]", int(v["axis"]), float(v["zeta"])
+        where, axis, value = f"zeta[{v['axis']}]", int(v["axis"]), float(v["zeta"])
     else:
-        where, axis, value = str(v.get("where", "")), 0, math.nan
-    return {
-        "status": status, "t_violation": math.nan if v is None else float(v["t"]), "violation_axis": axis,
-        "violation_where": where, "violation_value": value,
-        "transmissions_1": int(tr[0]), "transmissions_2": int(tr[1]),
-        "steady_std_1": float(std[0]), "steady_std_2": float(std[1]),
-        "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
-        "funnel_margin_1": float(fm[0]), "funnel_margin_2": float(fm[1]),
-        "peak_u_1": float(pu[0]), "peak_u_2": float(pu[1]),
-        "steady_points": n_steady, "guarded_evaluations": int(res.info.get("guarded_stage_evaluations", 0)),
-    }
+        where, axis, value = str(v.get("where", "")), -1, math.nan
+    row = {"status": status, "t_violation": math.nan if v is None else float(v["t"]), "violation_axis": axis,
+           "violation_where": where, "violation_value": value}
+    for name, pair, kind in (("transmissions", tr, int), ("steady_std", std, float), ("steady_max", mx, float),
+                             ("funnel_margin", fm, float), ("peak_u", pu, float)):
+        row[f"{name}[0]"], row[f"{name}[1]"] = kind(pair[0]), kind(pair[1])
+    row["steady_points"] = n_steady
+    row["guarded_evaluations"] = int(res.info.get("guarded_stage_evaluations", 0))
+    return row
 
 
 def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuous", controller: str = "ppc",

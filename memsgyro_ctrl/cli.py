@@ -59,7 +59,7 @@ def _run_simulate(args) -> int:
     print(res)
     t_from = min(0.5, args.T / 2)
     for k, v in mg.metrics.summary(res, t_from=t_from).items():
-        print(f"  {k:16s} axis1 {np.asarray(v)[0]:<12.6g} axis2 {np.asarray(v)[1]:<12.6g}")
+        print(f"  {k:16s} [0] {np.asarray(v)[0]:<12.6g} [1] {np.asarray(v)[1]:<12.6g}")
     if args.save:
         print("wrote", res.save(args.save, overwrite=args.force))
     return 0

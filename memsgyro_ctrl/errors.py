@@ -62,7 +62,7 @@ class FunnelViolation(SimulationError):
     t : float
         First sample time at which ``zeta = e_p / rho`` is outside ``(-eps_lo, eps_up)``.
     axis : int
-        1 (drive) or 2 (sense), as in the paper.
+        0 (drive) or 1 (sense): the column of the per-axis signals (``zeta[0]``, ``zeta[1]``).
     zeta : float
         The normalised error at that time.
     bounds : tuple of float
@@ -75,8 +75,8 @@ class FunnelViolation(SimulationError):
         self.bounds = (float(bounds[0]), float(bounds[1]))
         side = "lower" if zeta <= self.bounds[0] else "upper"
         msg = (
-            f"the tracking error left the prescribed funnel at t = {t:.6g} s on axis {axis} "
-            f"({'drive' if axis == 1 else 'sense'}): zeta = e_p/rho = {zeta:.6g} crossed the {side} "
+            f"the tracking error left the prescribed funnel at t = {t:.6g} s on axis {self.axis} "
+            f"({'drive' if self.axis == 0 else 'sense'}): zeta[{self.axis}] = e_p/rho = {zeta:.6g} crossed the {side} "
             f"bound {self.bounds[0] if side == 'lower' else self.bounds[1]:.6g} of "
             f"({self.bounds[0]:.6g}, {self.bounds[1]:.6g})."
         )

@@ -7,7 +7,8 @@ Matplotlib's non-interactive ``Agg`` canvas (figures are made with
 window. :func:`save_figure` writes a figure as PNG and SVG.
 
 Time is the paper's nondimensional time; it is labelled "Time (s)" as in the paper's figures.
-Axis 1 is the drive axis, axis 2 the sense axis.
+Figure labels name the axes as the paper does, "drive axis (1)" and "sense axis (2)"; the
+``axis`` arguments are 0 (drive) and 1 (sense), as the signals' columns.
 
 Examples
 --------
@@ -386,11 +387,11 @@ def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> F
             c = colours[k % 4]
             v = r.violation
             if v and v.get("kind") == "funnel":
-                lab = f"{lab}: leaves at t = {v['t']:.4g} s (axis {v['axis']})"
+                lab = f"{lab}: leaves at t = {v['t']:.4g} s ({AXIS_NAMES[v['axis']]})"
             elif r.completed:
                 lab = f"{lab}: stays inside"
             ax.plot(r.t[m], r.zeta[m, i], color=c, lw=1.0, label=lab if i == 0 else None)
-            if v and v.get("kind") == "funnel" and v["axis"] == i + 1 and v["t"] <= t_max:
+            if v and v.get("kind") == "funnel" and v["axis"] == i and v["t"] <= t_max:
                 ax.plot([v["t"]], [v["zeta"]], marker="x", ms=7, mew=1.6, color=c, ls="none")
         ax.set_xlim(0, t_max)
         ax.set_ylabel(rf"$\zeta_{i + 1} = e_{{p{i + 1}}}/\rho_{i + 1}$")
@@ -424,10 +425,10 @@ def estimator_cost(table, title: str | None = None) -> Figure:
     ----------
     table : pandas.DataFrame
         Columns ``estimator`` ("MLP"/"RBFNN"), ``nodes``, ``update_time_ns``,
-        ``steady_std_e_p1``, ``steady_std_e_p2`` and optionally ``weights_time_ns`` (as made
+        ``steady_std_e_p[0]``, ``steady_std_e_p[1]`` and optionally ``weights_time_ns`` (as made
         by :mod:`memsgyro_ctrl.study`).
     """
-    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p1", "steady_std_e_p2"}  # weights_time_ns optional
+    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p[0]", "steady_std_e_p[1]"}  # weights_time_ns optional
     if not need <= set(table.columns):
         raise ValidationError("table", sorted(table.columns), f"a table with the columns {sorted(need)}")
     fig, axes = new_figure(1, 3, row_height=2.3)
@@ -439,8 +440,8 @@ def estimator_cost(table, title: str | None = None) -> Figure:
         if "weights_time_ns" in g:
             axes[0, 0].plot(g["nodes"], g["weights_time_ns"], marker="s", ms=3, ls="--", color=c,
                             label=f"{name}, weight step")
-        axes[0, 1].plot(g["nodes"], g["steady_std_e_p1"], marker="o", ms=3.5, color=c, label=name)
-        axes[0, 2].plot(g["nodes"], g["steady_std_e_p2"], marker="o", ms=3.5, color=c, label=name)
+        axes[0, 1].plot(g["nodes"], g["steady_std_e_p[0]"], marker="o", ms=3.5, color=c, label=name)
+        axes[0, 2].plot(g["nodes"], g["steady_std_e_p[1]"], marker="o", ms=3.5, color=c, label=name)
     axes[0, 0].set_ylabel("Time of one update (ns)")
     axes[0, 0].set_title("Cost of one update")
     axes[0, 1].set_ylabel(r"steady std $e_{p1}$")

@@ -290,9 +290,9 @@ def _est_ne(estimator, cfg):
 def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_violation: str, cfg: Config, ctx=""):
     t = float(res.t[k])
     if kind == "funnel":
-        axis = int(where) + 1
+        axis = int(where)  # 0 drive, 1 sense, as the signals are indexed
         f = cfg.funnel
-        bounds = (-f.eps_lo[axis - 1], f.eps_up[axis - 1])
+        bounds = (-f.eps_lo[axis], f.eps_up[axis])
         res.violation = {"t": t, "axis": axis, "zeta": float(value), "kind": "funnel"}
         err = FunnelViolation(t, axis, float(value), bounds, partial=res, context=ctx)
     elif kind == "nonfinite":

@@ -50,12 +50,12 @@ def test_metrics_in_the_loop_equal_metrics_of_single_runs(scenarios, mode, struc
         res = mg.simulate(cfg, T=T, dt=DT, mode=mode, controller=ctrl, estimator=est, quantizer=q)
         row = table.iloc[b]
         assert row["status"] == "ok"
-        np.testing.assert_array_equal([row["transmissions_1"], row["transmissions_2"]], mg.metrics.transmissions(res))
-        np.testing.assert_allclose([row["steady_std_1"], row["steady_std_2"]], mg.metrics.steady_std(res, T_FROM),
+        np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]], mg.metrics.transmissions(res))
+        np.testing.assert_allclose([row["steady_std[0]"], row["steady_std[1]"]], mg.metrics.steady_std(res, T_FROM),
                                    rtol=1e-9)
-        np.testing.assert_array_equal([row["steady_max_1"], row["steady_max_2"]], mg.metrics.steady_max(res, T_FROM))
-        np.testing.assert_array_equal([row["funnel_margin_1"], row["funnel_margin_2"]], mg.metrics.funnel_margin(res))
-        np.testing.assert_array_equal([row["peak_u_1"], row["peak_u_2"]], np.abs(res.u).max(axis=0))
+        np.testing.assert_array_equal([row["steady_max[0]"], row["steady_max[1]"]], mg.metrics.steady_max(res, T_FROM))
+        np.testing.assert_array_equal([row["funnel_margin[0]"], row["funnel_margin[1]"]], mg.metrics.funnel_margin(res))
+        np.testing.assert_array_equal([row["peak_u[0]"], row["peak_u[1]"]], np.abs(res.u).max(axis=0))
         assert row["steady_points"] == int(res.window(T_FROM).sum())
 
 
@@ -79,15 +79,17 @@ def test_a_failing_scenario_is_recorded_and_does_not_stop_the_batch(scenarios, p
         mg.simulate(printed, T=T, dt=DT, mode="continuous")
     bad = table.iloc[3]
     assert bad["t_violation"] == pytest.approx(err.value.t, abs=1e-12)
-    assert bad["violation_axis"] == err.value.axis
+    assert bad["violation_axis"] == err.value.axis == 1  # the sense axis, counted from 0 as zeta[1] is
+    assert bad["violation_where"] == "zeta[1]"
     assert bad["violation_value"] == pytest.approx(err.value.zeta, rel=1e-12)
-    assert bad["funnel_margin_2"] < 0
+    assert bad["funnel_margin[1]"] < 0
     # it stopped before the steady window: no steady figures, and they are said to be missing
-    assert bad["steady_points"] == 0 and math.isnan(bad["steady_std_1"])
+    assert bad["steady_points"] == 0 and math.isnan(bad["steady_std[0]"])
     # the other scenarios ran to T with finite figures
     ok = table.iloc[:3]
-    assert np.all(np.isfinite(ok[["steady_std_1", "steady_std_2", "funnel_margin_1"]].to_numpy()))
+    assert np.all(np.isfinite(ok[["steady_std[0]", "steady_std[1]", "funnel_margin[0]"]].to_numpy()))
     assert (ok["t_violation"].isna()).all()
+    assert list(ok["violation_axis"]) == [-1, -1, -1]  # no violation: no axis (documented)
 
 
 def test_parallel_and_serial_batches_agree(scenarios):
@@ -101,7 +103,7 @@ def test_a_large_batch_in_metrics_mode(paper):
     cfgs = [paper.replace(Omega_z=float(w)) for w in 0.1 * (1 + 0.2 * rng.uniform(-1, 1, 64))]
     out = mg.simulate_batch(cfgs, T=0.02, dt=DT, record="metrics", t_from=0.01)
     assert len(out.metrics) == 64 and (out.metrics["status"] == "ok").all()
-    assert out.metrics["transmissions_1"].min() >= 1
+    assert out.metrics["transmissions[0]"].min() >= 1
 
 
 def test_structures_must_match(paper):
@@ -184,5 +186,6 @@ def test_divergence_is_recorded_like_simulate_reports_it(paper, bound):
         assert row["status"] == "diverged"
         assert row["t_violation"] == pytest.approx(res.violation["t"], abs=1e-12)
         assert row["violation_where"] == res.violation["where"]
-        np.testing.assert_array_equal([row["transmissions_1"], row["transmissions_2"]], mg.metrics.transmissions(res))
-        np.testing.assert_array_equal([row["funnel_margin_1"], row["funnel_margin_2"]], mg.metrics.funnel_margin(res))
+        assert row["violation_axis"] == -1  # diverged, not a funnel violation: no axis
+        np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]], mg.metrics.transmissions(res))
+        np.testing.assert_array_equal([row["funnel_margin[0]"], row["funnel_margin[1]"]], mg.metrics.funnel_margin(res))

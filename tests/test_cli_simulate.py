@@ -17,7 +17,7 @@ def test_simulate_prints_metrics(capsys):
 def test_simulate_reports_the_violation(capsys):
     assert main(["simulate", "--preset", "paper_as_printed", "--T", "0.1"]) == 1
     err = capsys.readouterr().err
-    assert "left the prescribed funnel" in err and "axis 2" in err
+    assert "left the prescribed funnel" in err and "axis 1 (sense)" in err
 
 
 def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):

@@ -13,7 +13,7 @@ def test_E5_table1_as_printed_leaves_the_funnel_early(printed, mode):
     with pytest.raises(mg.FunnelViolation) as info:
         mg.simulate(printed, T=1.0, dt=1e-4, mode=mode)
     e = info.value
-    assert e.axis == 2  # the sense axis
+    assert e.axis == 1  # the sense axis
     assert 0.015 < e.t < 0.02  # t = 0.0183 s
     assert e.zeta < -0.9  # through its lower bound -eps_lo = -0.9
 
@@ -34,7 +34,7 @@ def _violates(cfg, mode):
 def test_E5_tau_is_the_cause_not_the_quantizer(printed, mode):
     """tau = 0.05 fails even with an unbounded quantizer; tau = 0.005 with N = 91 also fails (later)."""
     v = _violates(printed.replace(levels=None), mode)
-    assert v is not None and v["axis"] == 2 and v["t"] < 0.02
+    assert v is not None and v["axis"] == 1 and v["t"] < 0.02
     v = _violates(printed.replace(tau=0.005), mode)
     assert v is not None and 0.05 < v["t"] < 0.07  # the saturated top level 6.6e3 is too low
 

@@ -35,7 +35,7 @@ def test_the_table_has_the_draws_and_the_metrics(mc):
     assert 0.0 <= mc.in_funnel_share <= 1.0
     s = mc.summary
     assert {"count", "mean", "std", "min", "5%", "50%", "95%", "max"} <= set(s.index)
-    assert s.loc["mean", "transmissions_1"] == pytest.approx(mc.runs["transmissions_1"].mean())
+    assert s.loc["mean", "transmissions[0]"] == pytest.approx(mc.runs["transmissions[0]"].mean())
     assert mc.nominal["status"] == "ok"
 
 
@@ -44,7 +44,7 @@ def test_perturbations_stay_in_their_bounds_and_keep_k_symmetric(paper):
     K0, D0 = np.asarray(paper.plant.K), np.asarray(paper.plant.D)
     for name, nom, r in (("K11", K0[0, 0], UNC["K"]), ("K12", K0[0, 1], UNC["K"]), ("D22", D0[1, 1], UNC["D"]),
                          ("Omega_z", paper.plant.Omega_z, UNC["Omega_z"]),
-                         ("dist_sin_amp_2", paper.disturbance.sin_amp[1], UNC["disturbance"])):
+                         ("dist_sin_amp[1]", paper.disturbance.sin_amp[1], UNC["disturbance"])):
         ratio = vals[name] / nom
         assert ratio.min() >= 1 - r and ratio.max() <= 1 + r
         assert ratio.max() - ratio.min() > r  # the draws spread over the interval
@@ -64,7 +64,7 @@ def test_groups_without_uncertainty_stay_nominal_and_draws_do_not_shift(paper):
 
 def test_zero_uncertainty_reproduces_the_nominal_run(paper):
     mc0 = mg.monte_carlo(paper, {"K": 0.0}, n=3, seed=0, T=T, t_from=T_FROM)
-    for col in ("transmissions_1", "steady_std_2", "funnel_margin_1"):
+    for col in ("transmissions[0]", "steady_std[1]", "funnel_margin[0]"):
         assert (mc0.runs[col] == mc0.nominal[col]).all()
 
 
@@ -105,3 +105,10 @@ def test_montecarlo_command(tmp_path, capsys):
     assert (out / "runs.csv").read_text() == before
     assert main([*argv, "--force"]) == 0
     assert (out / "runs.csv").read_text() == before  # same seed, same runs
+
+
+def test_montecarlo_columns_count_axes_from_zero(mc):
+    assert "dist_sin_amp[1]" in mc.runs and "steady_std[1]" in mc.runs
+    assert not [c for c in mc.runs.columns if c.endswith(("_1", "_2"))]
+    assert list(mc.summary.columns) == [c for c in mc.runs.columns if c.endswith(("[0]", "[1]"))
+                                        and not c.startswith("dist_")]

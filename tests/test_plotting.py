@@ -71,13 +71,13 @@ def test_comparison_and_audit(run, baseline):
     stopped = mg.simulate(mg.presets.paper_as_printed(), T=0.1, dt=1e-4, mode="sampled", on_violation="stop")
     fig = plotting.funnel_audit({"printed": stopped, "runnable": run})
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert any("leaves at t = 0.0183" in s for s in labels) and any("stays inside" in s for s in labels)
+    assert any("leaves at t = 0.0183 s (sense axis (2))" in s for s in labels) and any("stays inside" in s for s in labels)
 
 
 def test_estimator_cost_figure():
     t = pd.DataFrame({"estimator": ["MLP", "RBFNN"] * 2, "nodes": [5, 5, 10, 10],
-                      "update_time_ns": [30.0, 35.0, 55.0, 60.0], "steady_std_e_p1": [1e-3] * 4,
-                      "steady_std_e_p2": [1e-4] * 4})
+                      "update_time_ns": [30.0, 35.0, 55.0, 60.0], "steady_std_e_p[0]": [1e-3] * 4,
+                      "steady_std_e_p[1]": [1e-4] * 4})
     fig = plotting.estimator_cost(t)
     assert len(fig.axes) == 3 and all(ax.get_xlabel() == "Number of nodes n" for ax in fig.axes)
     with pytest.raises(mg.ValidationError, match="table"):

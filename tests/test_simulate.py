@@ -78,15 +78,15 @@ def test_funnel_violation_says_when_and_where(printed):
     with pytest.raises(mg.FunnelViolation) as info:
         mg.simulate(printed, T=1.0)
     e = info.value
-    assert e.axis == 2 and 0.01 < e.t < 0.03 and e.zeta < -0.9
+    assert e.axis == 1 and 0.01 < e.t < 0.03 and e.zeta < -0.9
     assert e.bounds == (-0.9, 0.9)
-    assert "t = 0.0183 s on axis 2" in str(e) and "on_violation='stop'" in str(e)
+    assert "t = 0.0183 s on axis 1 (sense): zeta[1]" in str(e) and "on_violation='stop'" in str(e)
     assert e.partial is not None and e.partial.t[-1] == pytest.approx(e.t)
 
 
 def test_on_violation_stop_returns_the_partial_run(printed):
     r = mg.simulate(printed, T=1.0, on_violation="stop")
-    assert not r.completed and r.violation["kind"] == "funnel" and r.violation["axis"] == 2
+    assert not r.completed and r.violation["kind"] == "funnel" and r.violation["axis"] == 1
     assert r.t[-1] == pytest.approx(r.violation["t"])
     inside = r.zeta[:-1]
     assert np.all((inside > -np.asarray(printed.funnel.eps_lo)) & (inside < np.asarray(printed.funnel.eps_up)))
@@ -96,7 +96,7 @@ def test_control_engine_reports_the_violation_too(printed):
     with pytest.raises(mg.FunnelViolation) as info:
         mg.simulate(printed.replace(x_p0=(-0.9, 0.5)), T=0.03, engine="control", quantizer=None, method="LSODA",
                     rtol=1e-6, atol=1e-9)
-    assert info.value.axis == 2 and 0.01 < info.value.t < 0.03
+    assert info.value.axis == 1 and 0.01 < info.value.t < 0.03
 
 
 def test_divergence_is_reported(paper):

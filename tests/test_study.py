@@ -180,8 +180,8 @@ def test_claim_lq_accuracy_on_the_quick_run(table2, quick_run):
     absolute change stays below 1e-3 rho_inf. The report must not call the claim fully
     supported when any change reaches 5 percent.
     """
-    drive = table2[table2["input"] == "u1"]
-    sense = table2[table2["input"] == "u2"]
+    drive = table2[table2["input"] == "u[0]"]
+    sense = table2[table2["input"] == "u[1]"]
     assert (drive["std_change_percent"].abs() < 5).all(), drive
     rho_inf2 = mg.presets.paper().funnel.rho_inf[1]
     assert ((sense["std_e_p_with_lq"] - sense["std_e_p_without_lq"]).abs() < 1e-3 * rho_inf2).all(), sense
@@ -219,7 +219,7 @@ def test_claim_printed_table_leaves_the_funnel(quick_run):
     audit = pd.read_csv(quick_run[0] / "tables" / "audit.csv")
     printed = audit[audit["configuration"] == "Table 1 as printed"].iloc[0]
     assert not printed["stays_in_funnel"]
-    assert int(printed["axis"]) == 2 and 0.0 < printed["leaves_at_t_s"] < 0.05
+    assert int(printed["axis"]) == 1 and 0.0 < printed["leaves_at_t_s"] < 0.05
     assert audit.iloc[-1]["stays_in_funnel"]
 
 

@@ -49,7 +49,7 @@ def test_every_point_is_written_once_in_grid_order(reference):
 def test_sweep_rows_equal_a_batch_of_the_same_configurations(paper, reference):
     cfgs = [paper.replace(**p) for p in grid_points(GRID)]
     direct = mg.simulate_batch(cfgs, T=T, dt=1e-4, mode="sampled", record="metrics", t_from=T_FROM).metrics
-    for col in ("transmissions_1", "transmissions_2", "steady_std_1", "steady_max_2", "funnel_margin_1"):
+    for col in ("transmissions[0]", "transmissions[1]", "steady_std[0]", "steady_max[1]", "funnel_margin[0]"):
         np.testing.assert_allclose(reference.table[col].to_numpy(float), direct[col].to_numpy(float), rtol=1e-15)
     assert list(reference.table["status"]) == list(direct["status"])
 
@@ -252,3 +252,44 @@ def test_sweep_on_a_local_cluster_survives_a_killed_worker(paper, tmp_path):
     assert sorted(keys) == sorted(ref.table["key"])  # every point arrived ...
     assert len(keys) == len(set(keys)) == 12  # ... exactly once
     pd.testing.assert_frame_equal(_metric_values(res.table), _metric_values(ref.table), check_dtype=False)
+
+
+def test_metric_columns_count_axes_from_zero(reference):
+    per_axis = [c for c in METRIC_COLUMNS if c.endswith("]")]
+    assert per_axis[:2] == ["transmissions[0]", "transmissions[1]"] and len(per_axis) == 10
+    assert not [c for c in reference.table.columns if c.endswith(("_1", "_2"))]
+    front = reference.pareto(0)
+    assert np.array_equal(front.index, np.nonzero(pareto_mask(reference.table, "transmissions[0]",
+                                                              "steady_std[0]"))[0])
+    with pytest.raises(mg.ValidationError, match="0 \\(drive\\) or 1 \\(sense\\)"):
+        reference.pareto(2)
+
+
+def test_resuming_a_file_with_the_old_one_based_columns_is_refused(paper, reference, tmp_path, capsys):
+    """A sweep file of the earlier format (steady_std_1 ...) is refused, not misread, and left as it was."""
+    path = str(tmp_path / "old.csv")
+    with open(reference.path) as f:
+        text = f.read()
+    header, rest = text.split("\n", 1)
+    old = header.replace("[0]", "_1").replace("[1]", "_2")
+    with open(path, "w") as f:
+        f.write(old + "\n" + rest)
+    with open(reference.path + ".meta.json") as f:
+        meta = json.load(f)
+    meta["format"] = "memsgyro_ctrl.sweep/1"
+    with open(path + ".meta.json", "w") as f:
+        json.dump(meta, f)
+    before = open(path).read()
+    with pytest.raises(mg.ValidationError, match="1-based.*steady_std\\[0\\].*overwrite=True"):
+        mg.sweep(paper, GRID, path, T=T, t_from=T_FROM, progress=False, resume=True)
+    assert open(path).read() == before
+    # the command line says it in one line, exit status 2
+    out = tmp_path / "cli"
+    out.mkdir()
+    shutil.copy(path, out / "sweep.csv")
+    shutil.copy(path + ".meta.json", out / "sweep.csv.meta.json")
+    assert main(["sweep", "--out", str(out), "--T", str(T), "--t-from", str(T_FROM), "--resume",
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "1-based" in err and err.count("\n") == 1
+

@@ -75,6 +75,11 @@ def make_tables(study: Study) -> dict:
 
 
 # ------------------------------------------------------------------------------------ claims
+def _axis_name(axis) -> str:
+    """``0 (drive)`` / ``1 (sense)``: an axis as the tables index it, with its name."""
+    return f"{int(axis)} ({'drive' if int(axis) == 0 else 'sense'})"
+
+
 def _pct(x):
     return f"{x:+.1f}%"
 
@@ -125,10 +130,10 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     margins = [float(metrics.funnel_margin(r).min()) for r in runnable if r.completed]
     margin = min(margins) if margins else math.nan
     failed = [f"{r.controller}/{r.estimator}/n={r.config.estimator.n_nodes}/{r.mode} leaves at t = "
-              f"{r.violation['t']:.4g} s on axis {r.violation['axis']}" for r in runnable if not r.completed]
+              f"{r.violation['t']:.4g} s on axis {_axis_name(r.violation['axis'])}" for r in runnable if not r.completed]
     aud = tabs["audit"]
     printed = aud[aud["configuration"].str.startswith("Table 1 as printed")]
-    leave = "; ".join(f"{row.mode}: leaves at t = {row.leaves_at_t_s:.4g} s on axis {row.axis} "
+    leave = "; ".join(f"{row.mode}: leaves at t = {row.leaves_at_t_s:.4g} s on axis {_axis_name(row.axis)} "
                       f"(zeta = {row.zeta:.4f})" for row in printed.itertuples() if not row.stays_in_funnel)
     which = (f"{len(runnable)} runs: both modes, both estimators, n = {', '.join(str(n) for n in s.node_counts)}")
     if ok:
@@ -148,23 +153,23 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     bt = tabs["fig7_backstepping"]
     p = bt[bt["controller"] == "proposed (LQ)"].set_index("axis")
     b = bt[bt["controller"].str.startswith("backstepping")].set_index("axis")
-    faster = [p.loc[i, "settling_time_s"] < b.loc[i, "settling_time_s"] for i in (1, 2)]
-    better = [p.loc[i, "steady_std"] < b.loc[i, "steady_std"] for i in (1, 2)]
-    ev = (f"settling into the rho_inf band: proposed {p.loc[1, 'settling_time_s']:.4g} s / "
-          f"{p.loc[2, 'settling_time_s']:.4g} s, backstepping {b.loc[1, 'settling_time_s']:.4g} s / "
-          f"{b.loc[2, 'settling_time_s']:.4g} s; steady std of e_p: proposed {p.loc[1, 'steady_std']:.3g} / "
-          f"{p.loc[2, 'steady_std']:.3g}, backstepping {b.loc[1, 'steady_std']:.3g} / {b.loc[2, 'steady_std']:.3g} "
-          f"({b.loc[1, 'steady_std'] / p.loc[1, 'steady_std']:.1f}x / {b.loc[2, 'steady_std'] / p.loc[2, 'steady_std']:.1f}x "
-          f"larger); overshoot: proposed {p.loc[1, 'overshoot']:.3g} / {p.loc[2, 'overshoot']:.3g}, backstepping "
-          f"{b.loc[1, 'overshoot']:.3g} / {b.loc[2, 'overshoot']:.3g}")
+    faster = [p.loc[i, "settling_time_s"] < b.loc[i, "settling_time_s"] for i in (0, 1)]
+    better = [p.loc[i, "steady_std"] < b.loc[i, "steady_std"] for i in (0, 1)]
+    ev = (f"settling into the rho_inf band (drive / sense): proposed {p.loc[0, 'settling_time_s']:.4g} s / "
+          f"{p.loc[1, 'settling_time_s']:.4g} s, backstepping {b.loc[0, 'settling_time_s']:.4g} s / "
+          f"{b.loc[1, 'settling_time_s']:.4g} s; steady std of e_p: proposed {p.loc[0, 'steady_std']:.3g} / "
+          f"{p.loc[1, 'steady_std']:.3g}, backstepping {b.loc[0, 'steady_std']:.3g} / {b.loc[1, 'steady_std']:.3g} "
+          f"({b.loc[0, 'steady_std'] / p.loc[0, 'steady_std']:.1f}x / {b.loc[1, 'steady_std'] / p.loc[1, 'steady_std']:.1f}x "
+          f"larger); overshoot: proposed {p.loc[0, 'overshoot']:.3g} / {p.loc[1, 'overshoot']:.3g}, backstepping "
+          f"{b.loc[0, 'overshoot']:.3g} / {b.loc[1, 'overshoot']:.3g}")
     if all(faster) and all(better):
         verdict = "supported"
     elif all(better):
         verdict = "partly supported"
-        slow = [str(i + 1) for i in range(2) if not faster[i]]
-        where = f"axis {slow[0]}" if len(slow) == 1 else "either axis"
+        slow = [i for i in range(2) if not faster[i]]
+        where = f"axis {_axis_name(slow[0])}" if len(slow) == 1 else "either axis"
         ev += f"; the steady accuracy is better on both axes, but the proposed scheme does not settle faster on {where}"
-        if all(p.loc[i, "overshoot"] > b.loc[i, "overshoot"] for i in (1, 2)):
+        if all(p.loc[i, "overshoot"] > b.loc[i, "overshoot"] for i in (0, 1)):
             ev += " and it overshoots more than backstepping (the funnel allows it; backstepping has no funnel)"
     else:
         verdict = "not supported"
@@ -174,8 +179,8 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     # 4. MLP as accurate as RBFNN at a fraction of the cost
     t3 = tabs["table3_estimators"].set_index(["estimator", "nodes"])
     ns = s.node_counts
-    ratio_acc = np.array([[t3.loc[("MLP", n), f"steady_std_e_p{i}"] / t3.loc[("RBFNN", n), f"steady_std_e_p{i}"]
-                           for i in (1, 2)] for n in ns])
+    ratio_acc = np.array([[t3.loc[("MLP", n), f"steady_std_e_p[{i}]"] / t3.loc[("RBFNN", n), f"steady_std_e_p[{i}]"]
+                           for i in (0, 1)] for n in ns])
     r_upd = np.array([t3.loc[("MLP", n), "update_time_ns"] / t3.loc[("RBFNN", n), "update_time_ns"] for n in ns])
     r_w = np.array([t3.loc[("MLP", n), "weights_time_ns"] / t3.loc[("RBFNN", n), "weights_time_ns"] for n in ns])
     nmax = ns[-1]
@@ -183,8 +188,8 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     acc_ok = bool(np.all(ratio_acc < 1.25))
     acc_tab = bool(np.all(ratio_acc[ns.index(n_tab)] < 1.25))
     cheap = bool(np.all(r_upd < 0.5))
-    ev = (f"steady std of e_p, MLP / RBFNN: {ratio_acc[:, 0].min():.2f}-{ratio_acc[:, 0].max():.2f} (axis 1), "
-          f"{ratio_acc[:, 1].min():.2f}-{ratio_acc[:, 1].max():.2f} (axis 2) over n = {', '.join(map(str, ns))} "
+    ev = (f"steady std of e_p, MLP / RBFNN: {ratio_acc[:, 0].min():.2f}-{ratio_acc[:, 0].max():.2f} (drive axis), "
+          f"{ratio_acc[:, 1].min():.2f}-{ratio_acc[:, 1].max():.2f} (sense axis) over n = {', '.join(map(str, ns))} "
           f"(at Table 1's n = {n_tab}: {ratio_acc[ns.index(n_tab), 0]:.2f} / {ratio_acc[ns.index(n_tab), 1]:.2f}); "
           f"adapted parameters 2 against 2n; measured time of one whole update (basis + weight step), MLP / RBFNN: "
           f"{r_upd.min():.2f}-{r_upd.max():.2f} (at n = {nmax}: {t3.loc[('MLP', nmax), 'update_time_ns']:.0f} ns "
@@ -215,8 +220,8 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     main = study.run(f"proposed_{mm}")
     fe = T.estimation_error(main, s.t_steady)
     verdict = "supported" if np.all(fe < 0.3) else ("partly supported" if np.any(fe < 0.3) else "not supported")
-    ev = (f"RMS of F - F_hat relative to the RMS of F over t >= {s.t_steady:g} s: {fe[0]:.2f} (axis 1), "
-          f"{fe[1]:.2f} (axis 2), where 0 is perfect and 1 is no better than F_hat = 0")
+    ev = (f"RMS of F - F_hat relative to the RMS of F over t >= {s.t_steady:g} s: {fe[0]:.2f} (drive axis), "
+          f"{fe[1]:.2f} (sense axis), where 0 is perfect and 1 is no better than F_hat = 0")
     if fe[0] >= 0.3 or fe[1] >= 0.3:
         ev += ("; the Gaussian nodes are centred on [-1, 1] (open choice E4) with b = 1.5, and the drive-axis velocity "
                "(amplitude 4.17) leaves that region for most of the period, so h(x) ~ 0 there and the estimate stays "
@@ -308,18 +313,19 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
     L.append("\n## Table 3: MLP against RBFNN\n")
     L.append(_img("table3_estimators", FIGURES["table3_estimators"]))
     mlp = t3[t3["estimator"] == "MLP"]
-    worst = mlp.loc[mlp["rel_rms_F_error_2"].idxmax()]
+    worst = mlp.loc[mlp["rel_rms_F_error[1]"].idxmax()]
     L.append(f"\nOn the drive axis the steady std of e_p hardly depends on the estimator or on n "
-             f"({t3['steady_std_e_p1'].min():.3g} to {t3['steady_std_e_p1'].max():.3g}); on the sense axis it ranges "
-             f"from {t3['steady_std_e_p2'].min():.3g} to {t3['steady_std_e_p2'].max():.3g}, with no consistent order "
+             f"({t3['steady_std_e_p[0]'].min():.3g} to {t3['steady_std_e_p[0]'].max():.3g}); on the sense axis it ranges "
+             f"from {t3['steady_std_e_p[1]'].min():.3g} to {t3['steady_std_e_p[1]'].max():.3g}, with no consistent order "
              f"between the two estimators. With many nodes the MLP's ||h||^2 grows (the Gaussians overlap), so its effective adaptation "
              f"gain Gamma ||h||^4 grows with n and its estimate of F2 overshoots (relative RMS error "
-             f"{worst['rel_rms_F_error_2']:.3g} at n = {int(worst['nodes'])}) while e_p stays accurate.\n")
+             f"{worst['rel_rms_F_error[1]']:.3g} at n = {int(worst['nodes'])}) while e_p stays accurate.\n")
     L.append(f"Timing method: {s.timing_method} Machine: {platform.processor() or platform.machine()}, "
              f"Python {platform.python_version()}. Accuracy: closed-loop runs with n nodes (default centres, E4).\n")
     L.append(T.to_markdown(t3, {"estimator": "estimator", "nodes": "n", "adapted_parameters": "adapted parameters",
-                                "steady_std_e_p1": "std e_p1", "steady_std_e_p2": "std e_p2",
-                                "rel_rms_F_error_1": "rel. RMS F error 1", "rel_rms_F_error_2": "rel. RMS F error 2",
+                                "steady_std_e_p[0]": "std e_p[0]", "steady_std_e_p[1]": "std e_p[1]",
+                                "rel_rms_F_error[0]": "rel. RMS F error [0]",
+                                "rel_rms_F_error[1]": "rel. RMS F error [1]",
                                 "update_time_ns": "update (ns)", "weights_time_ns": "weight step (ns)"}))
     L.append("\n## Parameter audit: Table 1 as printed\n")
     L.append(_img("audit_funnel", FIGURES["audit_funnel"]))
@@ -328,7 +334,7 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
         sentence = "Table 1 exactly as printed stays inside the funnel in this run."
     else:
         sentence = (f"Table 1 exactly as printed leaves the funnel at t = {first['leaves_at_t_s']:.4g} s on axis "
-                    f"{first['axis']} (zeta = {first['zeta']:.4f}).")
+                    f"{_axis_name(first['axis'])} (zeta = {first['zeta']:.4f}).")
     singles = [f"{r.configuration}: " + ("stays inside" if r.stays_in_funnel else f"leaves at t = {r.leaves_at_t_s:.4g} s")
                for r in aud.itertuples() if "only" in r.configuration]
     L.append(f"\n{sentence} With one deviation at a time: {'; '.join(singles)}. Only both together keep the error "
@@ -337,7 +343,7 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
     L.append(T.to_markdown(aud, {"configuration": "configuration", "mode": "mode", "tau": "tau", "levels_N": "N",
                                  "top_level_u_N": "u_N", "stays_in_funnel": "stays in funnel",
                                  "leaves_at_t_s": "leaves at t (s)", "axis": "axis", "zeta": "zeta",
-                                 "max_abs_u1": "max abs u1", "max_abs_u2": "max abs u2"}))
+                                 "max_abs_u[0]": "max abs u[0]", "max_abs_u[1]": "max abs u[1]"}))
     L.append("")
     L.append(T.to_markdown(dev, {"parameter": "parameter", "table_1": "Table 1", "runnable": "runnable preset",
                                  "reason": "reason"}))

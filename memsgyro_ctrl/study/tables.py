@@ -48,7 +48,7 @@ def table2(study: Study) -> pd.DataFrame:
         sq, sn = _steady(study, q, metrics.steady_std), _steady(study, nq, metrics.steady_std)
         for i in range(2):
             rows.append({
-                "mode": mode, "input": f"u{i + 1}",
+                "mode": mode, "input": f"u[{i}]",
                 "transmissions_without_lq": int(tn[i]), "transmissions_with_lq": int(tq[i]),
                 "variation_percent": 100.0 * (tq[i] - tn[i]) / tn[i],
                 "std_e_p_without_lq": sn[i], "std_e_p_with_lq": sq[i],
@@ -71,7 +71,7 @@ def backstepping_table(study: Study) -> pd.DataFrame:
         sd, mx = _steady(study, r, metrics.steady_std), _steady(study, r, metrics.steady_max)
         fm = metrics.funnel_margin(r)
         for i in range(2):
-            rows.append({"controller": label, "axis": i + 1, "peak_error": pk[i], "overshoot": ov[i],
+            rows.append({"controller": label, "axis": i, "peak_error": pk[i], "overshoot": ov[i],
                          "settling_time_s": st[i], "steady_std": sd[i], "steady_max": mx[i],
                          "funnel_margin": fm[i]})
     return pd.DataFrame(rows)
@@ -88,8 +88,8 @@ def table3(study: Study) -> pd.DataFrame:
             fe = estimation_error(r, study.settings.t_steady) if r.completed else (math.nan, math.nan)
             rows.append({
                 "estimator": label, "nodes": n, "adapted_parameters": int(2 * r.est_state.shape[2]),
-                "steady_std_e_p1": sd[0], "steady_std_e_p2": sd[1],
-                "rel_rms_F_error_1": fe[0], "rel_rms_F_error_2": fe[1],
+                "steady_std_e_p[0]": sd[0], "steady_std_e_p[1]": sd[1],
+                "rel_rms_F_error[0]": fe[0], "rel_rms_F_error[1]": fe[1],
                 "update_time_ns": float(t.loc[(label, n), "update_time_ns"]),
                 "weights_time_ns": float(t.loc[(label, n), "weights_time_ns"]),
                 "completed": r.completed,
@@ -107,9 +107,9 @@ def audit_table(study: Study) -> pd.DataFrame:
         rows.append({
             "configuration": label, "mode": r.mode, "tau": c.dsc.tau[0], "levels_N": c.quantizer.levels,
             "top_level_u_N": c.quantizer.top_level[0], "stays_in_funnel": r.completed,
-            "leaves_at_t_s": v.get("t", math.nan), "axis": v.get("axis") or "",
+            "leaves_at_t_s": v.get("t", math.nan), "axis": "" if v.get("axis") is None else v["axis"],
             "zeta": v.get("zeta", math.nan) if v.get("zeta") is not None else math.nan,
-            "max_abs_u1": float(np.abs(r.u[:, 0]).max()), "max_abs_u2": float(np.abs(r.u[:, 1]).max()),
+            "max_abs_u[0]": float(np.abs(r.u[:, 0]).max()), "max_abs_u[1]": float(np.abs(r.u[:, 1]).max()),
         })
     r = study.run(f"proposed_{study.settings.main_mode}")
     c = r.config
@@ -118,7 +118,7 @@ def audit_table(study: Study) -> pd.DataFrame:
         "configuration": "runnable preset (presets.paper)", "mode": r.mode, "tau": c.dsc.tau[0],
         "levels_N": c.quantizer.levels, "top_level_u_N": c.quantizer.top_level[0], "stays_in_funnel": r.completed,
         "leaves_at_t_s": math.nan, "axis": "", "zeta": math.nan,
-        "max_abs_u1": float(np.abs(r.u[:, 0]).max()), "max_abs_u2": float(np.abs(r.u[:, 1]).max()),
+        "max_abs_u[0]": float(np.abs(r.u[:, 0]).max()), "max_abs_u[1]": float(np.abs(r.u[:, 1]).max()),
     })
     df = pd.DataFrame(rows)
     df.attrs["runnable_margin"] = fm

@@ -188,11 +188,11 @@ def _run_sweep(args) -> int:
         f.write(f"# Sweep over {', '.join(names)}\n\n{len(res.table)} points, {args.T:g} s at dt = {args.dt:g} "
                 f"({args.mode} mode), preset '{args.preset}'. "
                 f"{int((res.table['status'] == 'ok').sum())} stayed inside the funnel.\n\n")
-        for axis in (1, 2):
+        for axis in (0, 1):
             front = res.pareto(axis)
-            f.write(f"## Pareto front, axis {axis} ({'drive' if axis == 1 else 'sense'}): fewest transmissions "
+            f.write(f"## Pareto front, axis {axis} ({'drive' if axis == 0 else 'sense'}): fewest transmissions "
                     "against smallest steady std of e_p\n\n")
-            f.write(_markdown(front[[*names, f"transmissions_{axis}", f"steady_std_{axis}", f"steady_max_{axis}"]]))
+            f.write(_markdown(front[[*names, f"transmissions[{axis}]", f"steady_std[{axis}]", f"steady_max[{axis}]"]]))
             f.write("\n")
     print(f"{prog}: {res.n_computed} points run, {res.n_resumed} found done")
     for p in (path, path + ".meta.json", png, md):
@@ -255,12 +255,12 @@ def _mc_figure(mc, path) -> None:
     for i in range(2):
         for j, (col, label) in enumerate((("transmissions", "transmissions"), ("steady_std", "steady std of e_p"))):
             ax = axes[j, i]
-            v = runs[f"{col}_{i + 1}"].to_numpy(float)
+            v = runs[f"{col}[{i}]"].to_numpy(float)
             v = v[np.isfinite(v)]
             ax.hist(v, bins=min(30, max(5, len(v) // 5)), color="tab:blue", alpha=0.8)
-            nom = mc.nominal[f"{col}_{i + 1}"]
+            nom = mc.nominal[f"{col}[{i}]"]
             ax.axvline(nom, color="k", ls="--", label="nominal")
-            ax.set_xlabel(f"{label}, axis {i + 1}")
+            ax.set_xlabel(f"{label}[{i}], {('drive', 'sense')[i]} axis")
             ax.set_ylabel("runs")
             ax.legend(fontsize=7)
     fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")

@@ -38,17 +38,14 @@ UNCERTAIN_NAMES = ("K", "D", "Omega_z", "disturbance")
 #: One column of random draws per perturbed entry, in this order, and its group.
 DRAW_COLUMNS = (
     ("K11", "K"), ("K22", "K"), ("K12", "K"), ("D11", "D"), ("D22", "D"), ("D12", "D"), ("Omega_z", "Omega_z"),
-    ("dist_cos_amp_1", "disturbance"), ("dist_cos_amp_2", "disturbance"),
-    ("dist_sin_amp_1", "disturbance"), ("dist_sin_amp_2", "disturbance"),
+    ("dist_cos_amp[0]", "disturbance"), ("dist_cos_amp[1]", "disturbance"),
+    ("dist_sin_amp[0]", "disturbance"), ("dist_sin_amp[1]", "disturbance"),
 )
 
 DISTRIBUTIONS = ("uniform", "normal")
 
-#: Metric columns summarised by :attr:`MonteCarloResult.summary`.
-SUMMARY_COLUMNS = (
-    "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
-    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2",
-)
+#: Metric columns summarised by :attr:`MonteCarloResult.summary`: the per-axis figures of merit.
+SUMMARY_COLUMNS = tuple(c for c in METRIC_COLUMNS if c.endswith(("[0]", "[1]")))
 
 
 @dataclass
@@ -58,7 +55,7 @@ class MonteCarloResult:
     Attributes
     ----------
     runs : pandas.DataFrame
-        One row per run (index ``run``): the perturbed values (``K11`` ... ``dist_sin_amp_2``)
+        One row per run (index ``run``): the perturbed values (``K11`` ... ``dist_sin_amp[1]``)
         and the metrics columns of :data:`memsgyro_ctrl.batch.METRIC_COLUMNS`.
     nominal : dict
         The metrics of the unperturbed configuration (run in the same batch).

@@ -35,7 +35,9 @@ __all__ = ["RUN_SETTINGS", "SweepResult", "grid_points", "pareto_mask", "plot_pa
 #: The settings that, with the base configuration and the grid names, define a sweep file.
 RUN_SETTINGS = ("T", "dt", "mode", "controller", "estimator", "quantizer", "t_from")
 
-META_FORMAT = "memsgyro_ctrl.sweep/1"
+META_FORMAT = "memsgyro_ctrl.sweep/2"
+#: Files of this format name their per-axis columns 1-based (``steady_std_1``): not resumable.
+_OLD_FORMATS = ("memsgyro_ctrl.sweep/1",)
 
 
 # ----------------------------------------------------------------------------- points and keys
@@ -223,13 +225,20 @@ class SweepResult:
     n_resumed: int = 0
     info: dict = field(default_factory=dict)
 
-    def pareto(self, axis: int = 1, x: str = "transmissions", y: str = "steady_std"):
-        """The Pareto-optimal rows (fewest transmissions, smallest steady std) of one axis."""
-        return self.table[pareto_mask(self.table, f"{x}_{axis}", f"{y}_{axis}")]
+    def pareto(self, axis: int = 0, x: str = "transmissions", y: str = "steady_std"):
+        """The Pareto-optimal rows (fewest transmissions, smallest steady std) of one axis.
+
+        ``axis`` is 0 (drive) or 1 (sense): the rows are ranked on the columns ``x[axis]``
+        and ``y[axis]`` (``transmissions[0]`` and ``steady_std[0]`` by default).
+        """
+        if isinstance(axis, bool) or axis not in (0, 1):
+            raise ValidationError("axis", axis, "0 (drive) or 1 (sense), as the table's columns are indexed")
+        return self.table[pareto_mask(self.table, f"{x}[{axis}]", f"{y}[{axis}]")]
 
     def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std"):
         """:func:`plot_pareto` of this sweep."""
         return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names)
+
 
 
 def pareto_mask(table, x: str, y: str) -> np.ndarray:
@@ -260,7 +269,7 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
     path : str, optional
         Write the figure there (PNG); refuses nothing: the caller chooses the path.
     x, y : str
-        Metric names without the axis suffix (``transmissions``, ``steady_std``, ``steady_max`` ...).
+        Metric names without the axis index (``transmissions``, ``steady_std``, ``steady_max`` ...).
     label_by : list of str, optional
         Grid names used to label the front's points.
 
@@ -277,7 +286,7 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     ok = np.asarray(table["status"] == "ok")
     for k, ax in enumerate(axes):
-        cx, cy = f"{x}_{k + 1}", f"{y}_{k + 1}"
+        cx, cy = f"{x}[{k}]", f"{y}[{k}]"
         xs, ys = np.asarray(table[cx], float), np.asarray(table[cy], float)
         ax.scatter(xs[ok], ys[ok], s=18, color="0.6", label="inside the funnel")
         if (~ok).any():
@@ -290,8 +299,8 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
             for i in np.nonzero(m)[0]:
                 txt = ", ".join(f"{nm}={_short(table[nm].iloc[i])}" for nm in label_by)
                 ax.annotate(txt, (xs[i], ys[i]), fontsize=6, xytext=(3, 3), textcoords="offset points")
-        ax.set_xlabel(f"{x} (axis {k + 1}, {'drive' if k == 0 else 'sense'})")
-        ax.set_ylabel(f"{y} of e_p (axis {k + 1})")
+        ax.set_xlabel(f"{cx} ({'drive' if k == 0 else 'sense'} axis)")
+        ax.set_ylabel(f"{cy} of e_p")
         ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
@@ -497,6 +506,13 @@ def _check_meta(path: str, meta: dict) -> None:
         raise ValidationError("out", path, f"a sweep file with its settings beside it ({mp} is missing)")
     with open(mp) as f:
         old = json.load(f)
+    if old.get("format") in _OLD_FORMATS:
+        raise ValidationError(
+            "resume", True, f"used on a sweep file of the current format ({META_FORMAT})",
+            hint=f"{path} was written by an earlier version whose per-axis columns are 1-based (steady_std_1, "
+                 "steady_std_2); the table now names them steady_std[0], steady_std[1]. Run the sweep again "
+                 "with overwrite=True (or into a new file).",
+        )
     for k in ("format", "names", "settings", "base_config"):
         if old.get(k) != json.loads(json.dumps(meta[k])):
             raise ValidationError(
