@@ -1,10 +1,20 @@
 """Paper-quality figures of simulation results.
 
-Every function takes :class:`~memsgyro_ctrl.SimulationResult` objects (or tables built from
-them), draws onto a new Matplotlib figure and returns it; nothing is shown. The library uses
-Matplotlib's non-interactive ``Agg`` canvas (figures are made with
-:class:`matplotlib.figure.Figure`, not ``pyplot``), so it runs headless and never opens a
-window. :func:`save_figure` writes a figure as PNG and SVG.
+Every helper takes :class:`~memsgyro_ctrl.SimulationResult` objects (or tables built from
+them) and draws them as matplotlib's and pandas' plotting functions do:
+
+- ``ax=None`` (the default) draws on a new figure; ``ax=`` an :class:`~matplotlib.axes.Axes`
+  (for a one-panel helper) or an array of them (for a grid, ``axes.size`` panels, e.g. from
+  ``plt.subplots(2, 2)``) draws on those;
+- the helper returns what it drew on: the ``Axes`` of a one-panel helper, else a
+  ``(nrows, ncols)`` array of ``Axes`` (``axes.flat[0].figure`` is the figure).
+
+New figures are made in one place, :func:`new_figure`, in the toolbox style (:data:`STYLE`).
+In a notebook (inline or widget backend) or an interactive ``pyplot`` session they are
+``pyplot`` figures, so they display as every other figure there does; elsewhere (scripts,
+the command line, the tests) they are plain :class:`matplotlib.figure.Figure` objects on the
+non-interactive Agg canvas, never registered with ``pyplot``: the helpers run headless, open no
+window and leave no figure behind. :func:`save_figure` writes a figure as PNG and SVG.
 
 Time is the paper's nondimensional time; it is labelled "Time (s)" as in the paper's figures.
 Figure labels name the axes as the paper does, "drive axis (1)" and "sense axis (2)"; the
@@ -14,19 +24,22 @@ Examples
 --------
 >>> import memsgyro_ctrl as mg
 >>> res = mg.simulate(mg.presets.paper(), T=0.1, dt=1e-4, mode="sampled")
->>> fig = mg.plotting.tracking_errors(res)
->>> len(fig.axes)
-4
+>>> axes = mg.plotting.tracking_errors(res)
+>>> axes.shape
+(2, 2)
+>>> ax = mg.plotting.result_view(res, signals="zeta", ax=axes[:, 0])  # on axes of your own
 """
 
 from __future__ import annotations
 
 import math
 import os
+import sys
 from contextlib import contextmanager
 
 import matplotlib
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -43,6 +56,7 @@ __all__ = [
     "new_figure",
     "quantized_input",
     "quantizer_levels",
+    "result_view",
     "save_figure",
     "tracking",
     "tracking_errors",
@@ -54,6 +68,7 @@ STYLE = {
     "xtick.labelsize": 7.5, "ytick.labelsize": 7.5, "lines.linewidth": 1.0, "axes.grid": True,
     "grid.alpha": 0.3, "grid.linewidth": 0.5, "legend.framealpha": 0.9, "savefig.dpi": 200,
     "svg.fonttype": "none", "axes.formatter.limits": (-3, 4), "axes.formatter.use_mathtext": True,
+    "axes.titlepad": 11.0,  # clear of the y axis's offset text (x10^-3) at the top left
 }
 
 AXIS_NAMES = ("drive axis (1)", "sense axis (2)")
@@ -68,8 +83,26 @@ def _style():
         yield
 
 
+def _pyplot_session() -> bool:
+    """True where new figures should be ``pyplot`` figures: a notebook or an interactive session.
+
+    Read without resolving the backend (which would import ``pyplot``): only a backend the user
+    chose, or that a notebook kernel set, counts.
+    """
+    get = getattr(matplotlib.rcParams, "_get_backend_or_none", None)
+    backend = (get() if get is not None else matplotlib.rcParams.get("backend", "")) or ""
+    backend = backend.lower()
+    if "inline" in backend or "ipympl" in backend or "widget" in backend:
+        return True
+    return "matplotlib.pyplot" in sys.modules and matplotlib.is_interactive()
+
+
 def new_figure(nrows: int = 2, ncols: int = 1, width: float = 6.6, row_height: float = 1.9, **kw):
-    """A figure with a grid of axes, in the toolbox style, on the Agg canvas.
+    """A figure with a grid of axes, in the toolbox style: the one way the helpers make figures.
+
+    In a notebook or an interactive ``pyplot`` session the figure is made by ``pyplot`` (so that
+    it displays); elsewhere it is a plain :class:`~matplotlib.figure.Figure` on the Agg canvas,
+    not registered with ``pyplot`` (nothing to close, no window).
 
     Parameters
     ----------
@@ -85,22 +118,74 @@ def new_figure(nrows: int = 2, ncols: int = 1, width: float = 6.6, row_height: f
     fig : matplotlib.figure.Figure
     axes : numpy.ndarray of matplotlib.axes.Axes, shape (nrows, ncols)
     """
+    figsize = (width, row_height * nrows + 0.4)
     with _style():
-        fig = Figure(figsize=(width, row_height * nrows + 0.4), layout="constrained")
-        FigureCanvasAgg(fig)
+        if _pyplot_session():
+            import matplotlib.pyplot as plt
+
+            fig = plt.figure(figsize=figsize, layout="constrained")
+        else:
+            fig = Figure(figsize=figsize, layout="constrained")
+            FigureCanvasAgg(fig)
         axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
         for ax in axes.flat:
             ax.grid(True)
     return fig, axes
 
 
-def save_figure(fig: Figure, path_stem, formats=("png", "svg")) -> list[str]:
-    """Write ``fig`` as ``path_stem.png`` and ``path_stem.svg``; return the paths written.
+def _axes_grid(ax, nrows: int, ncols: int, **figure_kw):
+    """The ``(nrows, ncols)`` array of Axes a helper draws on, and whether it made their figure.
 
-    Existing files of the same name are replaced: the caller decides whether that is allowed
-    (``memsgyro reproduce`` writes into a fresh staging directory). The figure's layout is
-    computed once, at the first save, and then kept fixed.
+    ``ax=None``: a new figure (:func:`new_figure`, ``figure_kw`` passed on); else the Axes
+    given, one or an array of ``nrows * ncols`` of them, in row-major order.
     """
+    if ax is None:
+        _fig, axes = new_figure(nrows, ncols, **figure_kw)
+        return axes, True
+    arr = np.empty(1, dtype=object)
+    arr[0] = ax
+    if not isinstance(ax, Axes):
+        try:
+            arr = np.array(list(np.asarray(ax, dtype=object).flat), dtype=object)
+        except TypeError:
+            pass
+    n = nrows * ncols
+    if arr.size != n or not all(isinstance(a, Axes) for a in arr):
+        shape = "one matplotlib Axes" if n == 1 else f"an array of {n} matplotlib Axes (shape ({nrows}, {ncols}))"
+        raise ValidationError("ax", ax, f"None (a new figure) or {shape}",
+                              hint=f"For example: fig, ax = plt.subplots({nrows}, {ncols}).")
+    return arr.reshape(nrows, ncols), False
+
+
+def _drew_on(axes):
+    """What a helper returns: its one Axes, or its (nrows, ncols) array of Axes."""
+    return axes[0, 0] if axes.size == 1 else axes
+
+
+def _figure_of(obj) -> Figure:
+    if isinstance(obj, Figure):
+        return obj
+    if isinstance(obj, Axes):
+        return obj.figure
+    try:
+        first = next(iter(np.asarray(obj, dtype=object).flat))
+    except (TypeError, StopIteration):
+        first = None
+    if isinstance(first, Axes):
+        return first.figure
+    raise ValidationError("fig", type(obj).__name__, "a matplotlib Figure, an Axes or an array of Axes "
+                          "(what the plot helpers return)")
+
+
+def save_figure(fig, path_stem, formats=("png", "svg")) -> list[str]:
+    """Write a figure as ``path_stem.png`` and ``path_stem.svg``; return the paths written.
+
+    ``fig`` is a :class:`~matplotlib.figure.Figure`, or what a helper returned (an Axes or an
+    array of Axes: their figure is written). Existing files of the same name are replaced: the
+    caller decides whether that is allowed (``memsgyro reproduce`` writes into a fresh staging
+    directory). The figure's layout is computed once, at the first save, and then kept fixed.
+    """
+    fig = _figure_of(fig)
     stem = os.fspath(path_stem)
     out = []
     with _style():
@@ -137,6 +222,11 @@ def draw_funnel(ax, res, axis: int, *, normalised: bool = False, label: str | No
         Legend label of the bounds.
     fill : bool
         Shade the admissible region lightly.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
     """
     axis = _axis(axis)
     lo, hi = res.eps_bounds
@@ -149,6 +239,114 @@ def draw_funnel(ax, res, axis: int, *, normalised: bool = False, label: str | No
     ax.plot(res.t, lo, color=C_FUNNEL, ls="--", lw=0.9)
     if fill:
         ax.fill_between(res.t, lo, hi, color=C_FUNNEL, alpha=0.07, lw=0)
+    return ax
+
+
+#: What :func:`result_view` draws by default: the errors in their funnels, u with Q(u).
+RESULT_VIEW_SIGNALS = ("e_p", "u")
+
+#: Axis labels of the signals :func:`result_view` draws, by name (LaTeX, the paper's symbols;
+#: ``{k}`` is the paper's axis number, 1 drive and 2 sense).
+_SYMBOLS = {
+    "x_p": "x_{{p{k}}}", "x_v": "x_{{v{k}}}", "x_pd": "x_{{pd{k}}}", "x_pd_dot": r"\dot x_{{pd{k}}}",
+    "e_p": "e_{{p{k}}}", "u": "u_{k}", "u_q": "Q(u_{k})", "rho": r"\rho_{k}", "zeta": r"\zeta_{k}",
+    "F": "F_{k}", "F_hat": r"\hat F_{k}", "z": "z_{k}", "alpha": r"\alpha_{k}", "abar": r"\bar\alpha_{k}",
+    "abar_dot": r"\dot{{\bar\alpha}}_{k}", "e_v": "e_{{v{k}}}", "v": "v_{k}", "xi": r"\xi_{k}",
+}
+
+
+def _symbol(name: str, axis: int) -> str:
+    return "$" + _SYMBOLS[name].format(k=axis + 1) + "$"
+
+
+def _view_signals(signals) -> list[str]:
+    if signals is None:
+        return list(RESULT_VIEW_SIGNALS)
+    names = [signals] if isinstance(signals, str) else list(signals)
+    known = sorted(_SYMBOLS)
+    if not names or any(not isinstance(n, str) or n not in _SYMBOLS for n in names):
+        raise ValidationError("signals", signals, f"None, or a name or list of names of per-axis signals, among {known}",
+                              hint="For example: res.plot(signals=['e_p', 'zeta', 'u']).")
+    return names
+
+
+def result_view(res, signals=None, ax=None):
+    """The usual view of a run: one row per signal, the drive axis left and the sense axis right.
+
+    ``e_p`` is drawn inside its funnel (13), ``zeta = e_p/rho`` inside its bounds
+    ``(-eps_lo, eps_up)``, ``u`` with the quantized input Q(u) held over each sample (on a
+    symmetric-log scale: the transient is a hundred times the steady effort), ``F`` with its
+    estimate ``F_hat``, ``x_p`` and ``x_v`` with their references; any other signal alone.
+    A run stopped at a funnel violation is marked with a cross where it left.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    signals : str or list of str, optional
+        Names of per-axis signals of the result, one row each (default ``["e_p", "u"]``).
+    ax : array of matplotlib.axes.Axes, optional
+        ``2 * len(signals)`` axes to draw on (row-major: signal by signal, drive then sense);
+        default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (len(signals), 2)
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> res = mg.simulate(mg.presets.paper(), T=0.1, dt=1e-4, mode="sampled")
+    >>> mg.plotting.result_view(res, ["e_p", "zeta", "u"]).shape
+    (3, 2)
+    """
+    names = _view_signals(signals)
+    axes, made = _axes_grid(ax, len(names), 2, row_height=1.7, sharex=True)
+    v = res.violation if (res.violation or {}).get("kind") == "funnel" else None
+    with _style():
+        for r, name in enumerate(names):
+            for i in range(2):
+                a = axes[r, i]
+                sym = _symbol(name, i)
+                if name in ("e_p", "zeta"):
+                    draw_funnel(a, res, i, normalised=name == "zeta", label="funnel")
+                    a.plot(res.t, getattr(res, name)[:, i], color=C_MAIN, label=sym)
+                    if v is not None and v["axis"] == i:
+                        k = res.n - 1
+                        y = v["zeta"] if name == "zeta" else res.e_p[k, i]
+                        a.plot([v["t"]], [y], marker="x", ms=7, mew=1.6, color=C_ALT, ls="none",
+                               label=f"leaves at t = {v['t']:.4g} s")
+                    if name == "e_p":  # the funnel starts wide: keep the error in view
+                        lo, hi = res.eps_bounds
+                        e = res.e_p[:, i]
+                        a.set_ylim(1.1 * min(lo[:, i].min(), e.min()), 1.1 * max(hi[:, i].max(), e.max()))
+                elif name in ("u", "u_q"):
+                    a.plot(res.t, res.u[:, i], color=C_ALT, lw=0.7, label=_symbol("u", i))
+                    if res.quantizer is not None:
+                        a.plot(res.t, res.u_q[:, i], color=C_MAIN, lw=0.7, label=_symbol("u_q", i),
+                               drawstyle="steps-post")
+                    a.set_yscale("symlog", linthresh=10.0)
+                    sym = _symbol("u", i) + (", " + _symbol("u_q", i) if res.quantizer is not None else "")
+                elif name in ("F", "F_hat"):
+                    a.plot(res.t, res.F[:, i], color=C_REF, lw=0.9, label=_symbol("F", i))
+                    a.plot(res.t, res.F_hat[:, i], color=C_MAIN, lw=1.0, label=_symbol("F_hat", i))
+                    sym = _symbol("F", i) + ", " + _symbol("F_hat", i)
+                elif name in ("x_p", "x_v"):
+                    ref = "x_pd" if name == "x_p" else "x_pd_dot"
+                    a.plot(res.t, getattr(res, ref)[:, i], color=C_REF, ls="--", lw=1.1, label=_symbol(ref, i))
+                    a.plot(res.t, getattr(res, name)[:, i], color=C_MAIN, label=sym)
+                else:
+                    a.plot(res.t, getattr(res, name)[:, i], color=C_MAIN, label=sym)
+                a.set_ylabel(sym)
+                if r == 0:
+                    a.set_title(AXIS_NAMES[i][0].upper() + AXIS_NAMES[i][1:])
+                if len(a.get_lines()) > 1:
+                    a.legend(loc="best", ncols=2)
+        for a in axes[-1]:
+            a.set_xlabel(TIME_LABEL)
+        if made:
+            text = repr(res)
+            axes[0, 0].figure.suptitle(text[text.index("(") + 1:-1], fontsize=8)
+    return axes
 
 
 def quantizer_levels(cfg, axis: int) -> np.ndarray:
@@ -174,10 +372,19 @@ def quantizer_levels(cfg, axis: int) -> np.ndarray:
     return np.array(out)
 
 
-def _finish(fig, title=None):
+def _finish(axes, title=None):
     if title:
-        fig.suptitle(title, fontsize=9.5)
-    return fig
+        axes.flat[0].figure.suptitle(title, fontsize=9.5)
+    return _drew_on(axes)
+
+
+def _legend_below(axes, handles, names, ncols):
+    """One legend for all panels, below them (outside the axes where the figure's layout allows it)."""
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    fig = axes.flat[0].figure
+    outside = isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+    fig.legend(handles, names, loc="outside lower center" if outside else "lower center", ncols=ncols)
 
 
 def _steady_window(res, t_steady):
@@ -185,14 +392,34 @@ def _steady_window(res, t_steady):
     return (T / 2 if t_steady is None else t_steady), T
 
 
-def tracking_errors(res, t_steady: float | None = None, title: str | None = None) -> Figure:
+def tracking_errors(res, t_steady: float | None = None, title: str | None = None, *, ax=None):
     """Fig. 3: the tracking errors e_p1, e_p2 inside their funnels.
 
     Left: the whole run with the funnel (13). Right: the steady state (``t >= t_steady``,
     default half the run) on its own scale, with the band ``+-rho_inf`` where it is in view.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    t_steady : float, optional
+        Start of the steady-state panels (default half the run).
+    title : str, optional
+        Title of the figure.
+    ax : array of 4 matplotlib.axes.Axes, optional
+        Draw on these (rows: drive, sense; columns: whole run, steady state); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, 2)
     """
     t0, t1 = _steady_window(res, t_steady)
-    fig, axes = new_figure(2, 2, gridspec_kw={"width_ratios": [1.15, 1]})
+    axes, _ = _axes_grid(ax, 2, 2, gridspec_kw={"width_ratios": [1.15, 1]})
+    with _style():
+        _tracking_errors(axes, res, t0, t1)
+    return _finish(axes, title)
+
+
+def _tracking_errors(axes, res, t0, t1):
     m = res.window(t0, t1)
     for i in range(2):
         ax = axes[i, 0]
@@ -213,12 +440,30 @@ def tracking_errors(res, t_steady: float | None = None, title: str | None = None
         ax2.set_xlim(t0, t1)
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
-    return _finish(fig, title)
 
 
-def tracking(res, title: str | None = None) -> Figure:
-    """Fig. 4: position and velocity against their references, both axes."""
-    fig, axes = new_figure(2, 2)
+def tracking(res, title: str | None = None, *, ax=None):
+    """Fig. 4: position and velocity against their references, both axes.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    title : str, optional
+        Title of the figure.
+    ax : array of 4 matplotlib.axes.Axes, optional
+        Draw on these (rows: position, velocity; columns: drive, sense); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, 2)
+    """
+    axes, _ = _axes_grid(ax, 2, 2)
+    with _style():
+        _tracking(axes, res)
+    return _finish(axes, title)
+
+
+def _tracking(axes, res):
     for i in range(2):
         ax = axes[0, i]
         ax.plot(res.t, res.x_pd[:, i], color=C_REF, ls="--", lw=1.2, label=f"$x_{{pd{i + 1}}}$ (reference)")
@@ -242,35 +487,71 @@ def tracking(res, title: str | None = None) -> Figure:
             ax.annotate(f"transient peak |x_v| = {peak:.3g}", xy=(0.98, 0.04), xycoords="axes fraction",
                         ha="right", fontsize=7, color="0.3")
         ax.legend(loc="upper right")
-    return _finish(fig, title)
 
 
-def disturbance_estimate(res, title: str | None = None) -> Figure:
-    """Fig. 5: the lumped disturbance F (2) and its estimate F_hat, both axes."""
-    fig, axes = new_figure(2, 1)
+def disturbance_estimate(res, title: str | None = None, *, ax=None):
+    """Fig. 5: the lumped disturbance F (2) and its estimate F_hat, both axes.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    title : str, optional
+        Title of the figure.
+    ax : array of 2 matplotlib.axes.Axes, optional
+        Draw on these (drive, sense); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, 1)
+    """
+    axes, _ = _axes_grid(ax, 2, 1)
     est = "MLP (22)" if res.estimator == "mlp" else "RBFNN (10)"
-    for i in range(2):
-        ax = axes[i, 0]
-        ax.plot(res.t, res.F[:, i], color=C_REF, lw=0.9, label=f"$F_{i + 1}$ (true)")
-        ax.plot(res.t, res.F_hat[:, i], color=C_MAIN, lw=1.1, label=rf"$\hat F_{i + 1}$, {est}")
-        ax.set_ylabel(f"$F_{i + 1}$, $\\hat F_{i + 1}$")
-        ax.set_title(f"Lumped disturbance and its estimate, {AXIS_NAMES[i]}")
-        ax.legend(loc="best", ncols=2)
-    axes[1, 0].set_xlabel(TIME_LABEL)
-    return _finish(fig, title)
+    with _style():
+        for i in range(2):
+            a = axes[i, 0]
+            a.plot(res.t, res.F[:, i], color=C_REF, lw=0.9, label=f"$F_{i + 1}$ (true)")
+            a.plot(res.t, res.F_hat[:, i], color=C_MAIN, lw=1.1, label=rf"$\hat F_{i + 1}$, {est}")
+            a.set_ylabel(f"$F_{i + 1}$, $\\hat F_{i + 1}$")
+            a.set_title(f"Lumped disturbance and its estimate, {AXIS_NAMES[i]}")
+            a.legend(loc="best", ncols=2)
+        axes[1, 0].set_xlabel(TIME_LABEL)
+    return _finish(axes, title)
 
 
-def quantized_input(res, window: float = 0.005, t_zoom: float | None = None, title: str | None = None) -> Figure:
+def quantized_input(res, window: float = 0.005, t_zoom: float | None = None, title: str | None = None, *,
+                    ax=None):
     """Fig. 6: the control u (45) and the quantized input Q(u) (5), both axes.
 
     Left: the whole run on a symmetric-log axis (the transient is 100 times the steady
     effort). Right: a window of ``window`` s starting at ``t_zoom`` (default: half the run)
     with Q(u) held over each sample and the quantizer's levels drawn as dotted lines.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    window : float
+        Length of the zoom, in s.
+    t_zoom : float, optional
+        Start of the zoom (default half the run).
+    title : str, optional
+        Title of the figure.
+    ax : array of 4 matplotlib.axes.Axes, optional
+        Draw on these (rows: drive, sense; columns: whole run, zoom); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, 2)
     """
     t0 = float(res.t[-1]) / 2 if t_zoom is None else float(t_zoom)
     t1 = min(t0 + window, float(res.t[-1]))
+    axes, _ = _axes_grid(ax, 2, 2, gridspec_kw={"width_ratios": [1, 1.2]})
+    with _style():
+        _quantized_input(axes, res, t0, t1)
+    return _finish(axes, title)
+
+
+def _quantized_input(axes, res, t0, t1):
     m = res.window(t0, t1)
-    fig, axes = new_figure(2, 2, gridspec_kw={"width_ratios": [1, 1.2]})
     for i in range(2):
         ax = axes[i, 0]
         ax.plot(res.t, res.u[:, i], color=C_ALT, lw=0.7, label=f"$u_{i + 1}$")
@@ -301,11 +582,10 @@ def quantized_input(res, window: float = 0.005, t_zoom: float | None = None, tit
         ax.legend(loc="upper right", ncols=3)
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
-    return _finish(fig, title)
 
 
 def comparison(runs: dict, t_transient: float = 0.1, t_steady: float | None = None, funnel_of=None,
-               title: str | None = None) -> Figure:
+               title: str | None = None, *, ax=None):
     """Fig. 7: tracking errors of several controllers, transient and steady state.
 
     Parameters
@@ -318,13 +598,27 @@ def comparison(runs: dict, t_transient: float = 0.1, t_steady: float | None = No
         The right column shows ``t >= t_steady`` (default half the first run).
     funnel_of : SimulationResult, optional
         Draw this run's funnel in the left column (default: the first run's).
+    title : str, optional
+        Title of the figure.
+    ax : array of 4 matplotlib.axes.Axes, optional
+        Draw on these (rows: drive, sense; columns: transient, steady state); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, 2)
     """
     if not runs:
         raise ValidationError("runs", runs, "a non-empty dict of label -> SimulationResult")
+    axes, _ = _axes_grid(ax, 2, 2)
+    with _style():
+        _comparison(axes, runs, t_transient, t_steady, funnel_of)
+    return _finish(axes, title)
+
+
+def _comparison(axes, runs, t_transient, t_steady, funnel_of):
     labels = list(runs)
     first = runs[labels[0]]
     ts, te = _steady_window(first, t_steady)
-    fig, axes = new_figure(2, 2)
     colours = [C_MAIN, C_ALT, "tab:orange", "tab:purple"]
     styles = ["-", "-", "--", "-."]
     fres = funnel_of or first
@@ -350,13 +644,11 @@ def comparison(runs: dict, t_transient: float = 0.1, t_steady: float | None = No
     for ax in axes[1]:
         ax.set_xlabel(TIME_LABEL)
     # one legend for the four panels, below them: no curve is hidden behind a legend box
-    with _style():
-        handles, names = axes[0, 0].get_legend_handles_labels()
-        fig.legend(handles, names, loc="outside lower center", ncols=len(names))
-    return _finish(fig, title)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    _legend_below(axes, handles, names, ncols=len(names))
 
 
-def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> Figure:
+def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None, *, ax=None):
     """The parameter audit: ``zeta = e_p/rho`` of several configurations against the funnel bounds.
 
     A run stopped at a funnel violation (``res.violation``) is marked with a cross at the
@@ -369,11 +661,27 @@ def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> F
         Label -> run (the runs may be stopped early, ``simulate(..., on_violation="stop")``).
     t_max : float
         Right end of the time axis.
+    title : str, optional
+        Title of the figure.
+    ax : array of 3 matplotlib.axes.Axes, optional
+        Draw on these (zeta drive, zeta sense, |u| sense); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (3, 1)
     """
     if not runs:
         raise ValidationError("runs", runs, "a non-empty dict of label -> SimulationResult")
-    fig, axes = new_figure(3, 1, row_height=1.75)
-    fig.set_figheight(fig.get_figheight() + 0.9)
+    axes, made = _axes_grid(ax, 3, 1, row_height=1.75)
+    if made:  # room for the legend below the panels
+        fig = axes[0, 0].figure
+        fig.set_figheight(fig.get_figheight() + 0.9)
+    with _style():
+        _funnel_audit(axes, runs, t_max)
+    return _finish(axes, title)
+
+
+def _funnel_audit(axes, runs, t_max):
     colours = [C_ALT, "tab:orange", "tab:purple", C_MAIN]
     first = next(iter(runs.values()))
     f = first.config.funnel
@@ -397,7 +705,8 @@ def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> F
         ax.set_ylabel(rf"$\zeta_{i + 1} = e_{{p{i + 1}}}/\rho_{i + 1}$")
         ax.set_title(f"Normalised error, {AXIS_NAMES[i]}")
         ax.set_ylim(-1.25 * f.eps_lo[i], 1.25 * f.eps_up[i])
-    fig.legend(loc="outside lower center", ncols=1)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    _legend_below(axes, handles, names, ncols=1)
     ax = axes[2, 0]
     for k, (lab, r) in enumerate(runs.items()):
         m = r.window(0, t_max)
@@ -415,23 +724,36 @@ def funnel_audit(runs: dict, t_max: float = 0.08, title: str | None = None) -> F
     ax.set_ylabel(r"$|u_2|$")
     ax.set_title("Control effort, sense axis, against the quantizer's top level")
     ax.set_xlabel(TIME_LABEL)
-    return _finish(fig, title)
 
 
-def estimator_cost(table, title: str | None = None) -> Figure:
+def estimator_cost(table, title: str | None = None, *, ax=None):
     """Table 3 as a figure: time of one estimator update and accuracy against the number of nodes.
 
     Parameters
     ----------
     table : pandas.DataFrame
         Columns ``estimator`` ("MLP"/"RBFNN"), ``nodes``, ``update_time_ns``,
-        ``steady_std_e_p[0]``, ``steady_std_e_p[1]`` and optionally ``weights_time_ns`` (as made
-        by :mod:`memsgyro_ctrl.study`).
+        ``steady_std_e_p[0]``, ``steady_std_e_p[1]`` and optionally ``weights_time_ns`` (as
+        made by :mod:`memsgyro_ctrl.study`).
+    title : str, optional
+        Title of the figure.
+    ax : array of 3 matplotlib.axes.Axes, optional
+        Draw on these (update time, accuracy drive, accuracy sense); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (1, 3)
     """
-    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p[0]", "steady_std_e_p[1]"}  # weights_time_ns optional
+    need = {"estimator", "nodes", "update_time_ns", "steady_std_e_p[0]", "steady_std_e_p[1]"}  # weights optional
     if not need <= set(table.columns):
         raise ValidationError("table", sorted(table.columns), f"a table with the columns {sorted(need)}")
-    fig, axes = new_figure(1, 3, row_height=2.3)
+    axes, _ = _axes_grid(ax, 1, 3, row_height=2.3)
+    with _style():
+        _estimator_cost(axes, table)
+    return _finish(axes, title)
+
+
+def _estimator_cost(axes, table):
     colours = {"MLP": C_MAIN, "RBFNN": C_ALT}
     for name, g in table.groupby("estimator", sort=False):
         g = g.sort_values("nodes")
@@ -451,6 +773,5 @@ def estimator_cost(table, title: str | None = None) -> Figure:
     for ax in axes[0]:
         ax.set_xscale("log")
         ax.set_xlabel("Number of nodes n")
-        ax.legend(fontsize=6.5)
+        ax.legend(fontsize=6.5, loc="best")
     axes[0, 0].set_yscale("log")
-    return _finish(fig, title)

@@ -99,6 +99,12 @@ class SimulationResult:
         """Boolean mask of the samples with ``t_from <= t <= t_to``."""
         return (self.t >= t_from - 1e-12) & (self.t <= t_to + 1e-12)
 
+    def plot(self, signals=None, ax=None):
+        """The usual view: ``plotting.result_view`` (errors in their funnels, u and Q(u)); returns the Axes."""
+        from .plotting import result_view
+
+        return result_view(self, signals=signals, ax=ax)
+
     def __repr__(self) -> str:
         state = "complete" if self.completed else f"stopped at t={self.violation['t']:.4g} ({self.violation['kind']})"
         return (f"SimulationResult({self.controller}/{self.estimator}/{self.quantizer or 'none'}, engine={self.engine}"
