@@ -518,3 +518,15 @@ class Config:
                 continue
             lines.append(f"  {k:14s} {self.get(k)}")
         return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        q, e = self.quantizer, self.estimator
+        return (f"Config('{self.name}': {len(FLAT_NAMES)} parameters in {len(_GROUPS)} blocks; "
+                f"N = {q.levels} levels, n = {e.n_nodes} nodes, gain_mode '{self.law.gain_mode}'; "
+                "print(cfg) lists them)")
+
+    def _repr_html_(self) -> str:
+        """The configuration as a table grouped by block, for notebooks."""
+        from ._repr import config_html
+
+        return config_html(self)

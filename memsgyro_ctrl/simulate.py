@@ -105,6 +105,11 @@ class SimulationResult:
 
         return result_view(self, signals=signals, ax=ax)
 
+    def _repr_html_(self) -> str:
+        from ._repr import result_html
+
+        return result_html(self)
+
     def __repr__(self) -> str:
         state = "complete" if self.completed else f"stopped at t={self.violation['t']:.4g} ({self.violation['kind']})"
         return (f"SimulationResult({self.controller}/{self.estimator}/{self.quantizer or 'none'}, engine={self.engine}"

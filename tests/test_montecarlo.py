@@ -107,8 +107,11 @@ def test_montecarlo_command(tmp_path, capsys):
     assert (out / "runs.csv").read_text() == before  # same seed, same runs
 
 
-def test_montecarlo_columns_count_axes_from_zero(mc):
+def test_montecarlo_columns_count_axes_from_zero_and_html(mc):
     assert "dist_sin_amp[1]" in mc.runs and "steady_std[1]" in mc.runs
     assert not [c for c in mc.runs.columns if c.endswith(("_1", "_2"))]
     assert list(mc.summary.columns) == [c for c in mc.runs.columns if c.endswith(("[0]", "[1]"))
                                         and not c.startswith("dist_")]
+    html = mc._repr_html_()
+    med = mc.runs["steady_std[1]"].median()
+    assert f"{med:.4g}" in html and "[1] sense" in html and f"{mc.n}, {mc.seed}" in html

@@ -293,3 +293,11 @@ def test_resuming_a_file_with_the_old_one_based_columns_is_refused(paper, refere
     err = capsys.readouterr().err
     assert "1-based" in err and err.count("\n") == 1
 
+
+def test_sweep_result_repr_and_html(reference):
+    text = repr(reference)
+    assert len(text) < 200 and "6 points over level_ratio, u_min" in text
+    html = reference._repr_html_()
+    ok = int((reference.table["status"] == "ok").sum())
+    assert f"{ok} of 6" in html and "steady_std[0]" in html and "Pareto front size (drive)" in html
+    assert html.count("<tr") < 40

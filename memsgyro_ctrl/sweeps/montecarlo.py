@@ -91,6 +91,12 @@ class MonteCarloResult:
         return (f"MonteCarloResult(n={self.n}, seed={self.seed}, uncertainty={self.uncertainty}, "
                 f"in_funnel_share={self.in_funnel_share:.3f})")
 
+    def _repr_html_(self) -> str:
+        """How the runs were drawn and the spread of each figure of merit, for notebooks."""
+        from .._repr import montecarlo_html
+
+        return montecarlo_html(self)
+
 
 def _check_uncertainty(uncertainty, distribution) -> dict:
     if not isinstance(uncertainty, dict) or not uncertainty:

@@ -239,6 +239,16 @@ class SweepResult:
         """:func:`plot_pareto` of this sweep."""
         return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names)
 
+    def __repr__(self) -> str:
+        ok = int((self.table["status"] == "ok").sum()) if "status" in self.table else 0
+        return (f"SweepResult({len(self.table)} points over {', '.join(self.names)}; {ok} inside the funnel; "
+                f"{self.n_computed} run, {self.n_resumed} resumed; path={self.path!r})")
+
+    def _repr_html_(self) -> str:
+        """The sweep's settings, its Pareto fronts and its first rows, for notebooks."""
+        from .._repr import sweep_html
+
+        return sweep_html(self)
 
 
 def pareto_mask(table, x: str, y: str) -> np.ndarray:
