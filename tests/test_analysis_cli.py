@@ -34,6 +34,7 @@ def outdir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_analyze_writes_figures_and_tables(outdir):
     for name in FIGURES + ("analysis_summary.md", "resonances.csv", "frozen_margins.csv", "floquet.csv",
                            "describing_function.csv"):
@@ -46,6 +47,7 @@ def test_analyze_writes_figures_and_tables(outdir):
     assert "Floquet" in md and "sqrt eig K" in md and not re.search(r"\bnan\b", md.lower())
 
 
+@pytest.mark.slow
 def test_analyze_refuses_to_overwrite(outdir, capsys):
     assert _main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
     assert "--force" in capsys.readouterr().err

@@ -119,6 +119,7 @@ def test_engine_jacobian_matches_control_linearize(orbit, paper):
         assert np.abs(a - b).max() < 3e-4 * np.abs(b).max()
 
 
+@pytest.mark.slow
 def test_gyroscope_orbit_floquet_converges(orbit, paper):
     of = orbit_floquet(paper, n_steps=1500, check="refine", orbit=orbit, n_periods_qr=5)
     r, c = of.result, of.check

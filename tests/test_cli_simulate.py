@@ -28,6 +28,7 @@ def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
     assert main(["simulate", "--T", "0.01", "--save", str(p), "--force"]) == 0
 
 
+@pytest.mark.slow
 def test_python_dash_m_entry_point():
     out = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", "--help"], capture_output=True, text=True, check=True)
     assert "simulate" in out.stdout

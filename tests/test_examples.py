@@ -33,6 +33,7 @@ def test_the_studys_scripts_are_there():
     assert set(OUTPUTS) <= set(SCRIPTS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_example_script_runs(script, tmp_path):
     proc = subprocess.run([sys.executable, str(EXAMPLES / script), str(tmp_path)], env=_env(), capture_output=True, check=False,
@@ -44,6 +45,7 @@ def test_example_script_runs(script, tmp_path):
         assert "wrote" in proc.stdout
 
 
+@pytest.mark.slow
 def test_walkthrough_notebook_executes():
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")

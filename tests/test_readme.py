@@ -6,9 +6,12 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_readme_tour_runs(tmp_path):
     """The tour, written out as a script and run in its own interpreter, as a user would."""
     text = (ROOT / "README.md").read_text()

@@ -52,6 +52,7 @@ def report(quick_run):
 
 
 # ------------------------------------------------------------------------------- outputs
+@pytest.mark.slow
 def test_every_output_exists_and_is_not_empty(quick_run):
     out, _info, _ = quick_run
     expected = {"report.md", "manifest.json"}
@@ -68,6 +69,7 @@ def test_every_output_exists_and_is_not_empty(quick_run):
     assert manifest["settings"]["T"] == QUICK.T
 
 
+@pytest.mark.slow
 def test_png_outputs_are_images(quick_run):
     for stem in study.FIGURES:
         head = (quick_run[0] / "figures" / f"{stem}.png").read_bytes()[:8]
@@ -75,6 +77,7 @@ def test_png_outputs_are_images(quick_run):
         assert b"<svg" in (quick_run[0] / "figures" / f"{stem}.svg").read_bytes()[:2000]
 
 
+@pytest.mark.slow
 def test_raw_runs_load_back(quick_run):
     res = mg.SimulationResult.load(quick_run[0] / "runs" / "proposed_sampled.npz")
     assert res.completed and res.mode == "sampled" and res.n == QUICK.n_samples + 1
@@ -82,6 +85,7 @@ def test_raw_runs_load_back(quick_run):
     assert printed.violation["kind"] == "funnel"
 
 
+@pytest.mark.slow
 def test_report_shows_every_figure_and_table_and_every_claim(quick_run, report):
     for stem in study.FIGURES:
         assert f"](figures/{stem}.png)" in report
@@ -95,12 +99,14 @@ def test_report_shows_every_figure_and_table_and_every_claim(quick_run, report):
     assert "nan" not in report.lower().replace("nanoseconds", "")
 
 
+@pytest.mark.slow
 def test_tables_have_no_nan_where_the_runs_completed(quick_run):
     for stem in ("table2_lq", "fig7_backstepping", "table3_estimators"):
         df = pd.read_csv(quick_run[0] / "tables" / f"{stem}.csv")
         assert not df.select_dtypes("number").isna().any().any(), stem
 
 
+@pytest.mark.slow
 def test_progress_and_where_it_wrote(quick_run):
     lines = quick_run[2]
     assert any(str(quick_run[0]) in line and line.startswith("wrote") for line in lines)
@@ -108,6 +114,7 @@ def test_progress_and_where_it_wrote(quick_run):
 
 
 # --------------------------------------------------------------------------- directory rules
+@pytest.mark.slow
 def test_second_run_without_force_fails_and_leaves_the_first_untouched(quick_run):
     out = quick_run[0]
     before = _snapshot(out)
@@ -119,6 +126,7 @@ def test_second_run_without_force_fails_and_leaves_the_first_untouched(quick_run
     assert not [p for p in os.listdir(out.parent) if "staging" in p]
 
 
+@pytest.mark.slow
 def test_cli_refuses_a_non_empty_directory(quick_run, capsys):
     out = quick_run[0]
     before = _snapshot(out)
@@ -137,6 +145,7 @@ def test_out_that_is_a_file_is_refused(tmp_path):
     assert f.read_text() == "x"
 
 
+@pytest.mark.slow
 def test_force_replaces_reports_and_keeps_foreign_files(tmp_path):
     out = tmp_path / "study"
     first = study.reproduce(out, quick=True, progress=False, log=lambda s: None)
@@ -165,12 +174,14 @@ def test_study_settings_are_validated():
 
 
 # ------------------------------------------------------------------------------- the claims
+@pytest.mark.slow
 def test_claim_lq_cuts_transmissions_by_at_least_half(table2):
     """Both modes, both axes: at least 50 percent fewer transmissions with the LQ."""
     assert (table2["transmissions_without_lq"] == QUICK.n_samples).all()
     assert (table2["variation_percent"] <= -50).all(), table2[["mode", "input", "variation_percent"]]
 
 
+@pytest.mark.slow
 def test_claim_lq_accuracy_on_the_quick_run(table2, quick_run):
     """Steady std with and without the LQ on the quick run (steady window 0.15-0.3 s).
 
@@ -203,6 +214,7 @@ def test_claim_lq_on_the_papers_horizon(mode):
     assert np.all(np.abs(change) < 0.05), change
 
 
+@pytest.mark.slow
 def test_claim_errors_inside_the_funnel(quick_run):
     """The proposed scheme's error is inside the funnel at every sample, and inside rho_inf after the transient."""
     cfg = mg.presets.paper()
@@ -215,6 +227,7 @@ def test_claim_errors_inside_the_funnel(quick_run):
         assert np.all(np.abs(res.e_p[after]) < np.asarray(cfg.funnel.rho_inf)), name
 
 
+@pytest.mark.slow
 def test_claim_printed_table_leaves_the_funnel(quick_run):
     audit = pd.read_csv(quick_run[0] / "tables" / "audit.csv")
     printed = audit[audit["configuration"] == "Table 1 as printed"].iloc[0]
@@ -223,6 +236,7 @@ def test_claim_printed_table_leaves_the_funnel(quick_run):
     assert audit.iloc[-1]["stays_in_funnel"]
 
 
+@pytest.mark.slow
 def test_claim_rbf_and_mlp_estimates_agree(quick_run):
     """Over the steady window the two estimators' F_hat differ by less than half the RMS of F on
     each axis, and the tracking errors they give differ by less than 1 percent of rho_inf."""
@@ -234,6 +248,7 @@ def test_claim_rbf_and_mlp_estimates_agree(quick_run):
     assert np.all(np.abs(m.e_p - r.e_p).max(axis=0) < 0.01 * np.asarray(m.config.funnel.rho_inf))
 
 
+@pytest.mark.slow
 def test_table3_counts_parameters_and_times_updates(quick_run):
     t3 = pd.read_csv(quick_run[0] / "tables" / "table3_estimators.csv")
     assert sorted(t3["nodes"].unique()) == list(QUICK.node_counts)

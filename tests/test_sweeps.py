@@ -229,6 +229,7 @@ def test_grid_argument_parsing():
 
 
 # ----------------------------------------------------------------------------- on a cluster
+@pytest.mark.slow
 def test_sweep_on_a_local_cluster_survives_a_killed_worker(paper, tmp_path):
     distributed = pytest.importorskip("distributed")
     grid = {"level_ratio": [0.8, 0.85, 0.9], "u_min": [0.2, 0.35, 0.5, 1.0]}
