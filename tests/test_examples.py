@@ -1,11 +1,15 @@
 """Every example script runs headless and writes its outputs; the walkthrough notebook executes."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+import memsgyro_ctrl as mg
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SCRIPTS = sorted(p.name for p in EXAMPLES.glob("*.py"))
@@ -20,6 +24,30 @@ OUTPUTS = {
     "estimators_table3.py": ["table3.csv", "table3.png", "table3.svg"],
     "parameter_audit.py": ["parameter_audit.png", "parameter_audit.svg"],
 }
+
+
+def _numbers(line: str) -> list[float]:
+    return [float(x) for x in re.findall(r"-?\d+\.\d+(?:e[-+]?\d+)?", line)]
+
+
+def _line(stdout: str, start: str) -> str:
+    found = [ln for ln in stdout.splitlines() if ln.startswith(start)]
+    assert found, f"no line starting with {start!r} in:\n{stdout}"
+    return found[0]
+
+
+def _check_analysis(stdout: str) -> None:
+    """The Bode peaks of the plant the script prints sit at sqrt(eig K) (light damping, numpy's eigenvalues)."""
+    peaks = _numbers(_line(stdout, "Bode peaks"))[:2]
+    K = np.asarray(mg.presets.paper().plant.K, float)
+    np.testing.assert_allclose(peaks, np.sqrt(np.linalg.eigvalsh(K)), rtol=5e-4)
+    # and the quantizer's sector [1 - eta, 1 + eta], eta = (1 - delta)/(1 + delta), delta = 0.9
+    lo, hi = _numbers(_line(stdout, "sector"))[:2]
+    assert (lo, hi) == pytest.approx((1 - 0.1 / 1.9, 1 + 0.1 / 1.9), rel=1e-12)
+
+
+#: A number each script prints that would be wrong if the code were wrong.
+CHECKS = {"analysis_frequency.py": _check_analysis}
 
 
 def _env():
@@ -43,6 +71,8 @@ def test_example_script_runs(script, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     if script in OUTPUTS:
         assert "wrote" in proc.stdout
+    if script in CHECKS:
+        CHECKS[script](proc.stdout)
 
 
 @pytest.mark.slow
@@ -57,4 +87,20 @@ def test_walkthrough_notebook_executes():
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
     assert not errors
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
-    assert len(images) >= 4
+    assert len(images) == 5  # engines compared, res.plot(), Figs 3, 7 and 6
+    tables = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "text/html" in o.get("data", {})]
+    assert len(tables) == 2 and "[1] sense" in tables[0]["data"]["text/html"]  # cfg and res as tables
+    # the hand-wired python-control loop and the fast engine at dt = 1e-6 agree (|e_p| is about 1.6e-2 there)
+    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    gap = float(re.search(r"max \|e_p\(control\) - e_p\(fast, dt = 1e-6\)\| = (\S+)", text).group(1))
+    assert gap < 1e-5
+
+
+def test_walkthrough_notebook_is_committed_with_its_outputs():
+    """It reads on the web: every code cell ran, in order, and the figures are there."""
+    nbformat = pytest.importorskip("nbformat")
+    nb = nbformat.read(EXAMPLES / "paper_walkthrough.ipynb", as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert [c.execution_count for c in code] == list(range(1, len(code) + 1))
+    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    assert sum("image/png" in o.get("data", {}) for c in code for o in c.outputs) == 5

@@ -6,7 +6,10 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+
+import memsgyro_ctrl as mg
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -20,7 +23,15 @@ def test_readme_tour_runs(tmp_path):
     script.write_text(code)
     subprocess.run([sys.executable, str(script)], cwd=tmp_path, check=True, capture_output=True, text=True,
                    env={**os.environ, "MPLBACKEND": "Agg"})
-    assert (tmp_path / "run.npz").exists()
+    # the run the tour saved: Q(u) only takes the levels of (5), u_min * delta^-k, or 0
+    res = mg.SimulationResult.load(tmp_path / "run.npz")
+    q = res.config.quantizer
+    assert res.n == 10001 and res.completed
+    for i in range(2):
+        v = np.abs(res.u_q[:, i])
+        k = np.log(v[v > 0] / q.u_min[i]) / np.log(1 / q.level_ratio[i])
+        assert np.abs(k - np.round(k)).max() < 1e-9 and 0 <= k.min() and k.max() <= q.levels - 1
+        assert 100 < mg.metrics.transmissions(res)[i] < 10000  # the quantizer holds Q(u) over many samples
 
 
 def test_readme_quickstart_is_the_ci_command():
