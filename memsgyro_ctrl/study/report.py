@@ -76,8 +76,8 @@ def make_tables(study: Study) -> dict:
 
 # ------------------------------------------------------------------------------------ claims
 def _axis_name(axis) -> str:
-    """``0 (drive)`` / ``1 (sense)``: an axis as the tables index it, with its name."""
-    return f"{int(axis)} ({'drive' if int(axis) == 0 else 'sense'})"
+    """``the drive axis [0]`` / ``the sense axis [1]``: an axis by name, with its index in the tables."""
+    return f"the {'drive' if int(axis) == 0 else 'sense'} axis [{int(axis)}]"
 
 
 def _pct(x):
@@ -130,10 +130,10 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     margins = [float(metrics.funnel_margin(r).min()) for r in runnable if r.completed]
     margin = min(margins) if margins else math.nan
     failed = [f"{r.controller}/{r.estimator}/n={r.config.estimator.n_nodes}/{r.mode} leaves at t = "
-              f"{r.violation['t']:.4g} s on axis {_axis_name(r.violation['axis'])}" for r in runnable if not r.completed]
+              f"{r.violation['t']:.4g} s on {_axis_name(r.violation['axis'])}" for r in runnable if not r.completed]
     aud = tabs["audit"]
     printed = aud[aud["configuration"].str.startswith("Table 1 as printed")]
-    leave = "; ".join(f"{row.mode}: leaves at t = {row.leaves_at_t_s:.4g} s on axis {_axis_name(row.axis)} "
+    leave = "; ".join(f"{row.mode}: leaves at t = {row.leaves_at_t_s:.4g} s on {_axis_name(row.axis)} "
                       f"(zeta = {row.zeta:.4f})" for row in printed.itertuples() if not row.stays_in_funnel)
     which = (f"{len(runnable)} runs: both modes, both estimators, n = {', '.join(str(n) for n in s.node_counts)}")
     if ok:
@@ -167,7 +167,7 @@ def claims(study: Study, tabs: dict) -> list[dict]:
     elif all(better):
         verdict = "partly supported"
         slow = [i for i in range(2) if not faster[i]]
-        where = f"axis {_axis_name(slow[0])}" if len(slow) == 1 else "either axis"
+        where = _axis_name(slow[0]) if len(slow) == 1 else "either axis"
         ev += f"; the steady accuracy is better on both axes, but the proposed scheme does not settle faster on {where}"
         if all(p.loc[i, "overshoot"] > b.loc[i, "overshoot"] for i in (0, 1)):
             ev += " and it overshoots more than backstepping (the funnel allows it; backstepping has no funnel)"
@@ -333,7 +333,7 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
     if first["stays_in_funnel"]:
         sentence = "Table 1 exactly as printed stays inside the funnel in this run."
     else:
-        sentence = (f"Table 1 exactly as printed leaves the funnel at t = {first['leaves_at_t_s']:.4g} s on axis "
+        sentence = (f"Table 1 exactly as printed leaves the funnel at t = {first['leaves_at_t_s']:.4g} s on "
                     f"{_axis_name(first['axis'])} (zeta = {first['zeta']:.4f}).")
     singles = [f"{r.configuration}: " + ("stays inside" if r.stays_in_funnel else f"leaves at t = {r.leaves_at_t_s:.4g} s")
                for r in aud.itertuples() if "only" in r.configuration]
