@@ -175,10 +175,25 @@ def test_pareto_mask():
 
 def test_pareto_plot_is_written(reference, tmp_path):
     path = tmp_path / "pareto.png"
-    reference.plot_pareto(path)
-    assert path.stat().st_size > 1000
+    axes = reference.plot_pareto(path)
+    assert path.stat().st_size > 1000 and axes.shape == (1, 2)
     front = reference.pareto(axis=1)
     assert len(front) >= 1 and (front["status"] == "ok").all()
+    # the front drawn on the sense axis's panel is the table's front of that axis
+    line = next(ln for ln in axes[0, 1].get_lines() if ln.get_label() == "Pareto front")
+    assert sorted(line.get_xdata()) == sorted(front["transmissions[1]"])
+
+
+def test_pareto_plot_draws_on_the_axes_given(reference):
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+
+    before = plt.get_fignums()
+    fig = Figure()
+    given = fig.subplots(1, 2)
+    out = reference.plot_pareto(ax=given)
+    assert [a is b for a, b in zip(out.flat, given)] == [True, True] and fig.axes == list(given)
+    assert plt.get_fignums() == before  # headless: nothing left in pyplot
 
 
 def test_docstring_examples():

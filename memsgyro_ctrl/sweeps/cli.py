@@ -245,12 +245,17 @@ def _run_montecarlo(args) -> int:
 
 
 def _mc_figure(mc, path) -> None:
-    import matplotlib
+    from .. import plotting
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    axes, _ = plotting._axes_grid(None, 2, 2, width=9.0, row_height=2.8)
+    with plotting._style():
+        _mc_histograms(axes, mc)
+        fig = axes[0, 0].figure
+        fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")
+        fig.savefig(path, dpi=120)
 
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6))
+
+def _mc_histograms(axes, mc) -> None:
     runs = mc.runs
     for i in range(2):
         for j, (col, label) in enumerate((("transmissions", "transmissions"), ("steady_std", "steady std of e_p"))):
@@ -263,7 +268,3 @@ def _mc_figure(mc, path) -> None:
             ax.set_xlabel(f"{label}[{i}], {('drive', 'sense')[i]} axis")
             ax.set_ylabel("runs")
             ax.legend(fontsize=7)
-    fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

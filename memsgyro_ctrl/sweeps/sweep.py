@@ -235,9 +235,9 @@ class SweepResult:
             raise ValidationError("axis", axis, "0 (drive) or 1 (sense), as the table's columns are indexed")
         return self.table[pareto_mask(self.table, f"{x}[{axis}]", f"{y}[{axis}]")]
 
-    def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std"):
-        """:func:`plot_pareto` of this sweep."""
-        return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names)
+    def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std", *, ax=None):
+        """:func:`plot_pareto` of this sweep (the front's points labelled by the grid names)."""
+        return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names, ax=ax)
 
     def __repr__(self) -> str:
         ok = int((self.table["status"] == "ok").sum()) if "status" in self.table else 0
@@ -269,7 +269,7 @@ def pareto_mask(table, x: str, y: str) -> np.ndarray:
     return mask
 
 
-def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std", label_by=None):
+def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std", label_by=None, *, ax=None):
     """The trade-off of a sweep: ``x`` against ``y`` per axis, the Pareto front drawn.
 
     Parameters
@@ -282,25 +282,34 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
         Metric names without the axis index (``transmissions``, ``steady_std``, ``steady_max`` ...).
     label_by : list of str, optional
         Grid names used to label the front's points.
+    ax : array of 2 matplotlib.axes.Axes, optional
+        Draw on these (drive, sense); default a new figure (as :mod:`memsgyro_ctrl.plotting` makes them).
 
     Returns
     -------
-    matplotlib.figure.Figure
+    numpy.ndarray of matplotlib.axes.Axes, shape (1, 2)
     """
-    import matplotlib
+    from .. import plotting
 
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    axes, made = plotting._axes_grid(ax, 1, 2, width=10.0, row_height=4.0)
+    with plotting._style():
+        _draw_pareto(axes[0], table, x, y, label_by)
+        fig = axes[0, 0].figure
+        if made:
+            fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
+        if path is not None:
+            fig.savefig(os.fspath(path), dpi=130)
+    return axes
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+
+def _draw_pareto(axes, table, x, y, label_by):
     ok = np.asarray(table["status"] == "ok")
     for k, ax in enumerate(axes):
         cx, cy = f"{x}[{k}]", f"{y}[{k}]"
         xs, ys = np.asarray(table[cx], float), np.asarray(table[cy], float)
         ax.scatter(xs[ok], ys[ok], s=18, color="0.6", label="inside the funnel")
-        if (~ok).any():
-            fin = ~ok & np.isfinite(xs) & np.isfinite(ys)
+        fin = ~ok & np.isfinite(xs) & np.isfinite(ys)
+        if fin.any():
             ax.scatter(xs[fin], ys[fin], s=24, marker="x", color="tab:red", label="left the funnel")
         m = pareto_mask(table, cx, cy)
         order = np.argsort(xs[m])
@@ -314,12 +323,6 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
         ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(os.fspath(path), dpi=130)
-        plt.close(fig)
-    return fig
 
 
 def _short(v):
