@@ -49,11 +49,13 @@ RECORDS = ("full", "metrics")
 #: Engine status codes by name, as they appear in the ``status`` column.
 STATUS_NAMES = {0: "ok", 1: "funnel", 2: "nonfinite", 3: "diverged"}
 
-#: Columns of the metrics table, in order (``_1`` drive axis, ``_2`` sense axis).
+#: Columns of the metrics table, in order. Per-axis figures are indexed as python-control
+#: indexes signals, ``[0]`` the drive axis and ``[1]`` the sense axis (``steady_std[1]``).
 METRIC_COLUMNS = (
     "status", "t_violation", "violation_axis", "violation_where", "violation_value",
-    "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
-    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2", "steady_points",
+    *(f"{name}[{i}]" for name in ("transmissions", "steady_std", "steady_max", "funnel_margin", "peak_u")
+      for i in (0, 1)),
+    "steady_points",
 )
 
 #: Full records above this many bytes are refused (use ``record="metrics"``).
@@ -69,7 +71,8 @@ class BatchResult:
     metrics : pandas.DataFrame
         One row per scenario (index ``0 .. B-1``), columns ``METRIC_COLUMNS``: ``status``
         (``"ok"``, ``"funnel"``, ``"nonfinite"``, ``"diverged"``), ``t_violation`` (s, NaN
-        when ok), ``violation_axis`` (1 or 2 for a funnel violation, else 0),
+        when ok), ``violation_axis`` (0 drive or 1 sense for a funnel violation, -1 when the
+        run did not leave the funnel),
         ``violation_where`` (the state or axis named), ``violation_value`` (zeta for the
         funnel), then the figures of merit per axis. ``steady_std``/``steady_max`` are NaN
         exactly when ``steady_points`` is 0 (the run stopped before ``t_from``).
@@ -156,10 +159,10 @@ def metrics_row(out: np.ndarray, dt: float, cd, lim, sizes) -> dict:
     nt, na, nm, npk = sizes
     status = int(out[0])
     failed = status != 0
-    axis, where = 0, ""
+    axis, where = -1, ""
     if failed:
         kind, where, ax, _ = describe_failure(cd, status, int(out[2]), out[3], lim)
-        axis = ax + 1 if ax is not None else 0
+        axis = ax if ax is not None else -1
 
     def pair(vals, n):
         v = list(vals[:n]) + [math.nan] * (2 - min(n, 2))
@@ -174,19 +177,18 @@ def metrics_row(out: np.ndarray, dt: float, cd, lim, sizes) -> dict:
     mg = pair(out[o:o + nm], nm)
     o += nm
     pk = pair(out[o:o + npk], npk)
-    return {
+    row = {
         "status": STATUS_NAMES[status],
         "t_violation": float(out[1]) * dt if failed else math.nan,
-        "violation_axis": axis if status == 1 else 0,
+        "violation_axis": axis if status == 1 else -1,
         "violation_where": where,
         "violation_value": float(out[3]) if failed else math.nan,
-        "transmissions_1": int(tr[0]) if nt else -1, "transmissions_2": int(tr[1]) if nt > 1 else -1,
-        "steady_std_1": float(std[0]), "steady_std_2": float(std[1]),
-        "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
-        "funnel_margin_1": float(mg[0]), "funnel_margin_2": float(mg[1]),
-        "peak_u_1": float(pk[0]), "peak_u_2": float(pk[1]),
-        "steady_points": int(out[5]),
+        "transmissions[0]": int(tr[0]) if nt else -1, "transmissions[1]": int(tr[1]) if nt > 1 else -1,
     }
+    for name, pair in (("steady_std", std), ("steady_max", mx), ("funnel_margin", mg), ("peak_u", pk)):
+        row[f"{name}[0]"], row[f"{name}[1]"] = float(pair[0]), float(pair[1])
+    row["steady_points"] = int(out[5])
+    return row
 
 
 def _row_from_result(res, t_from: float) -> dict:
@@ -201,21 +203,18 @@ def _row_from_result(res, t_from: float) -> dict:
     fm = _metrics.funnel_margin(res)
     pu = np.abs(res.u).max(axis=0)
     if v is None:
-        where, axis, value = "", 0, math.nan
+        where, axis, value = "", -1, math.nan
     elif v["kind"] == "funnel":
-        where, axis, value = f"zeta[{v['axis'] - 1}]", int(v["axis"]), float(v["zeta"])
+        where, axis, value = str(v.get("where", f"zeta[{v['axis']}]")), int(v["axis"]), float(v["zeta"])
     else:
-        where, axis, value = str(v.get("where", "")), 0, math.nan
-    return {
-        "status": status, "t_violation": math.nan if v is None else float(v["t"]), "violation_axis": axis,
-        "violation_where": where, "violation_value": value,
-        "transmissions_1": int(tr[0]), "transmissions_2": int(tr[1]),
-        "steady_std_1": float(std[0]), "steady_std_2": float(std[1]),
-        "steady_max_1": float(mx[0]), "steady_max_2": float(mx[1]),
-        "funnel_margin_1": float(fm[0]), "funnel_margin_2": float(fm[1]),
-        "peak_u_1": float(pu[0]), "peak_u_2": float(pu[1]),
-        "steady_points": n_steady,
-    }
+        where, axis, value = str(v.get("where", "")), -1, math.nan
+    row = {"status": status, "t_violation": math.nan if v is None else float(v["t"]), "violation_axis": axis,
+           "violation_where": where, "violation_value": value}
+    for name, pair, kind in (("transmissions", tr, int), ("steady_std", std, float), ("steady_max", mx, float),
+                             ("funnel_margin", fm, float), ("peak_u", pu, float)):
+        row[f"{name}[0]"], row[f"{name}[1]"] = kind(pair[0]), kind(pair[1])
+    row["steady_points"] = n_steady
+    return row
 
 
 def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuous", controller: str = "ppc",

@@ -154,6 +154,9 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
                                   hint="Give the block another name= (the toolbox's blocks are named "
                                        "gyro, ref, ppc, dsc, est, law, quant and funnel).")
         names[b.name] = b
+    from .compiler import check_shared_params
+
+    check_shared_params(None, syslist)
     outs = []
     for b in syslist:
         outs += [s for s in b.output_labels if s not in outs]

@@ -195,6 +195,17 @@ class SimulationResult:
         """Boolean mask of the samples with ``t_from <= t <= t_to``."""
         return (self.t >= t_from - 1e-12) & (self.t <= t_to + 1e-12)
 
+    def plot(self, signals=None, ax=None):
+        """The usual view: ``plotting.result_view`` (errors in their funnels, u and Q(u)); returns the Axes."""
+        from .plotting import result_view
+
+        return result_view(self, signals=signals, ax=ax)
+
+    def _repr_html_(self) -> str:
+        from ._repr import result_html
+
+        return result_html(self)
+
     def __repr__(self) -> str:
         state = "complete" if self.completed else f"stopped at t={self.violation['t']:.4g} ({self.violation['kind']})"
         struct = f"{self.controller}/{self.estimator}/{self.quantizer or 'none'}" if self.controller else self.system_name

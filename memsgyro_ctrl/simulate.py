@@ -126,8 +126,9 @@ def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_vi
                    bounds=None, bound=math.nan):
     t = float(res.t[k])
     if kind == "funnel":
-        res.violation = {"t": t, "axis": int(axis) + 1, "zeta": float(value), "kind": "funnel", "where": str(where)}
-        err = FunnelViolation(t, int(axis) + 1, float(value), bounds, partial=res, context=ctx)
+        # axis 0 drive, 1 sense, as the signals are indexed
+        res.violation = {"t": t, "axis": int(axis), "zeta": float(value), "kind": "funnel", "where": str(where)}
+        err = FunnelViolation(t, int(axis), float(value), bounds, partial=res, context=ctx)
     elif kind == "nonfinite":
         res.violation = {"t": t, "axis": None, "zeta": None, "kind": "nonfinite", "where": str(where)}
         err = NonFiniteStateError(t, str(where), partial=res, context=ctx)

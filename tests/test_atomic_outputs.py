@@ -463,7 +463,7 @@ def _bad(line: bytes, how: str) -> bytes:
     if how == "half a row":
         return line[: len(line) // 2]
     if how == "a number replaced by 12x34":
-        i = 3 + list(METRIC_COLUMNS).index("steady_std_1")
+        i = 3 + list(METRIC_COLUMNS).index("steady_std[0]")
         return b",".join(fields[:i] + [b"12x34"] + fields[i + 1:])
     if how == "status bogus":
         return b",".join(fields[:3] + [b"bogus"] + fields[4:])

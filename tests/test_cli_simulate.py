@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 import memsgyro_ctrl as mg
 from memsgyro_ctrl.cli import main
 
@@ -16,7 +18,7 @@ def test_simulate_prints_metrics(capsys):
 def test_simulate_reports_the_violation(capsys):
     assert main(["simulate", "--preset", "paper_as_printed", "--T", "0.1"]) == 1
     err = capsys.readouterr().err
-    assert "left the prescribed funnel" in err and "axis 2" in err
+    assert "left the prescribed funnel" in err and "axis 1 (sense)" in err
 
 
 def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
@@ -32,6 +34,7 @@ def test_simulate_save_refuses_to_overwrite(tmp_path, capsys):
     assert mg.SimulationResult.load(p).n == 201
 
 
+@pytest.mark.slow
 def test_python_dash_m_entry_point():
     out = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", "--help"], capture_output=True, text=True, check=True)
     assert "simulate" in out.stdout

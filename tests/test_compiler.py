@@ -27,8 +27,8 @@ def zero_out(t, x, u, p, y):
     y[1] = 0.0
 
 
-def deadband(width=(0.5, 0.5), name="quant"):
-    return mg.kernel_block(deadband_out, inputs=vec("u"), outputs=vec("u_q"), params={"width": width}, name=name)
+def deadband(band=(0.5, 0.5), name="quant"):
+    return mg.kernel_block(deadband_out, inputs=vec("u"), outputs=vec("u_q"), params={"band": band}, name=name)
 
 
 def zero_estimator(name="est"):
@@ -50,7 +50,7 @@ def test_user_block_is_an_ordinary_python_control_system():
     q = deadband()
     assert isinstance(q, ct.NonlinearIOSystem)
     np.testing.assert_array_equal(q.output(0.0, [], [0.2, -3.0]), [0.0, -3.0])
-    np.testing.assert_array_equal(q.output(0.0, [], [0.2, -3.0], params={"width": (0.1, 5.0)}), [0.2, 0.0])
+    np.testing.assert_array_equal(q.output(0.0, [], [0.2, -3.0], params={"band": (0.1, 5.0)}), [0.2, 0.0])
     lp = mg.kernel_block(lowpass_out, lowpass_rhs, inputs=["r"], outputs=["y"], states=["s"], params={"tau": 0.5},
                          feedthrough=False)
     assert lp.dynamics(0.0, [1.0], [3.0]) == pytest.approx([4.0])  # (3 - 1)/0.5
@@ -125,8 +125,18 @@ def test_bad_override_is_a_validation_error(paper):
         mg.simulate(sys, T=0.01, params={"tau": -1.0})
     with pytest.raises(mg.ValidationError, match="params"):
         mg.simulate(sys, T=0.01, params={"no_such_parameter": 1.0})
-    with pytest.raises(mg.ValidationError, match="width"):
-        deadband().output(0.0, [], [1.0, 1.0], params={"width": (1.0, 2.0, 3.0)})
+    with pytest.raises(mg.ValidationError, match="band"):
+        deadband().output(0.0, [], [1.0, 1.0], params={"band": (1.0, 2.0, 3.0)})
+
+
+def test_a_parameter_name_shared_with_other_values_is_refused(paper):
+    """python-control gives every block the diagram's params: a user's 'width' would replace the basis width."""
+    q = mg.kernel_block(deadband_out, inputs=vec("u"), outputs=vec("u_q"), params={"width": (5.0, 5.0)}, name="dz")
+    with pytest.raises(mg.ValidationError, match=r"'dz'.params\['width'\].*block 'est'"):
+        mg.build_closed_loop(paper, quantizer=q)
+    # the toolbox's own blocks share u_min (law and quantizer) with one value: accepted
+    sys = mg.build_closed_loop(paper)
+    assert sys.syslist[5].params["u_min"] == sys.syslist[6].params["u_min"]
 
 
 def test_algebraic_loop_is_reported_with_the_block_names(paper):

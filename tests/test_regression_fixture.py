@@ -56,9 +56,12 @@ def test_in_loop_metrics_reproduce_the_fixture(key):
     want = json.loads(str(_Z[f"{key}/metrics"]))
     row = b.metrics.iloc[0]
     assert row["status"] == want["status"] == "ok"
-    for col in ("transmissions_1", "transmissions_2"):
-        assert int(row[col]) == int(want[col]), col
-    for col in ("steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2", "funnel_margin_1",
-                "funnel_margin_2", "peak_u_1", "peak_u_2"):
-        assert abs(float(row[col]) - float(want[col])) <= RTOL * max(1.0, abs(float(want[col]))), col
+    # the fixture names the axes 1-based (transmissions_1 ...), the table 0-based (transmissions[0] ...)
+    for name in ("transmissions",):
+        for i in (0, 1):
+            assert int(row[f"{name}[{i}]"]) == int(want[f"{name}_{i + 1}"]), name
+    for name in ("steady_std", "steady_max", "funnel_margin", "peak_u"):
+        for i in (0, 1):
+            got, exp = float(row[f"{name}[{i}]"]), float(want[f"{name}_{i + 1}"])
+            assert abs(got - exp) <= RTOL * max(1.0, abs(exp)), (name, i)
     assert list(_Z[f"{key}/transmissions_full"]) == [int(want["transmissions_1"]), int(want["transmissions_2"])]

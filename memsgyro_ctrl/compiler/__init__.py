@@ -92,6 +92,35 @@ def _blocks(system) -> list:
     return list(system.syslist)
 
 
+def check_shared_params(system, blocks) -> None:
+    """Refuse a diagram in which two blocks have a parameter of the same name with other values.
+
+    python-control gives every block of an interconnected system the union of the blocks'
+    ``params`` (the last block's value of a name wins): a user's block with a parameter named like
+    one of the toolbox's (``width``, ``tau`` ...) would silently change the other block's value.
+    """
+    seen = {}
+    for b in blocks:
+        for name, value in b.params.items():
+            if name in seen and not _same_value(seen[name][1], value):
+                other = seen[name][0]
+                raise ValidationError(
+                    f"block '{b.name}'.params['{name}']", value,
+                    f"the same value as block '{other}' has for '{name}' ({seen[name][1]!r}), or another name",
+                    hint="python-control passes a diagram's parameters to every block, so two blocks cannot "
+                         f"have different values under one name: rename the parameter of your block.")
+            seen.setdefault(name, (b.name, value))
+
+
+def _same_value(a, b) -> bool:
+    if a is b:
+        return True
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=object), np.asarray(b, dtype=object)))
+    except Exception:  # noqa: BLE001 - values that cannot be compared are different
+        return False
+
+
 def _order(system, blocks) -> list[int]:
     """Blocks in an order in which every feedthrough input is computed before it is read."""
     nb = len(blocks)
@@ -202,6 +231,7 @@ class _Plan:
 
     def __init__(self, system, hold):
         blocks = _blocks(system)
+        check_shared_params(system, blocks)
         self.blocks = blocks
         self.order = _order(system, blocks)
         self.nx = system.nstates

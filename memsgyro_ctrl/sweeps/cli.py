@@ -252,12 +252,12 @@ def _run_sweep(args) -> int:
             text = [f"# Sweep over {', '.join(names)}\n\n{len(res.table)} points, {args.T:g} s at dt = {args.dt:g} "
                     f"({args.mode} mode), preset '{args.preset}'. "
                     f"{int((res.table['status'] == 'ok').sum())} stayed inside the funnel.\n\n"]
-            for axis in (1, 2):
+            for axis in (0, 1):
                 front = res.pareto(axis)
-                text.append(f"## Pareto front, axis {axis} ({'drive' if axis == 1 else 'sense'}): fewest "
+                text.append(f"## Pareto front, axis {axis} ({'drive' if axis == 0 else 'sense'}): fewest "
                             "transmissions against smallest steady std of e_p\n\n")
-                text.append(_markdown(front[[*names, f"transmissions_{axis}", f"steady_std_{axis}",
-                                             f"steady_max_{axis}"]]))
+                text.append(_markdown(front[[*names, f"transmissions[{axis}]", f"steady_std[{axis}]",
+                                             f"steady_max[{axis}]"]]))
                 text.append("\n")
             _io.atomic_write_text(md, "".join(text))
         finally:
@@ -331,25 +331,26 @@ def _write_montecarlo(mc, args, paths) -> None:
 
 
 def _mc_figure(mc, path) -> None:
-    import matplotlib
+    from .. import plotting
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    axes, _ = plotting._axes_grid(None, 2, 2, width=9.0, row_height=2.8)
+    with plotting._style():
+        _mc_histograms(axes, mc)
+        fig = axes[0, 0].figure
+        fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")
+        fig.savefig(path, dpi=120)
 
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6))
+
+def _mc_histograms(axes, mc) -> None:
     runs = mc.runs
     for i in range(2):
         for j, (col, label) in enumerate((("transmissions", "transmissions"), ("steady_std", "steady std of e_p"))):
             ax = axes[j, i]
-            v = runs[f"{col}_{i + 1}"].to_numpy(float)
+            v = runs[f"{col}[{i}]"].to_numpy(float)
             v = v[np.isfinite(v)]
             ax.hist(v, bins=min(30, max(5, len(v) // 5)), color="tab:blue", alpha=0.8)
-            nom = mc.nominal[f"{col}_{i + 1}"]
+            nom = mc.nominal[f"{col}[{i}]"]
             ax.axvline(nom, color="k", ls="--", label="nominal")
-            ax.set_xlabel(f"{label}, axis {i + 1}")
+            ax.set_xlabel(f"{label}[{i}], {('drive', 'sense')[i]} axis")
             ax.set_ylabel("runs")
             ax.legend(fontsize=7)
-    fig.suptitle(f"Monte Carlo, {mc.n} runs, seed {mc.seed}: {mc.in_funnel_share:.1%} inside the funnel")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

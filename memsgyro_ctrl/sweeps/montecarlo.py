@@ -38,8 +38,8 @@ UNCERTAIN_NAMES = ("K", "D", "Omega_z", "disturbance")
 #: One column of random draws per perturbed entry, in this order, and its group.
 DRAW_COLUMNS = (
     ("K11", "K"), ("K22", "K"), ("K12", "K"), ("D11", "D"), ("D22", "D"), ("D12", "D"), ("Omega_z", "Omega_z"),
-    ("dist_cos_amp_1", "disturbance"), ("dist_cos_amp_2", "disturbance"),
-    ("dist_sin_amp_1", "disturbance"), ("dist_sin_amp_2", "disturbance"),
+    ("dist_cos_amp[0]", "disturbance"), ("dist_cos_amp[1]", "disturbance"),
+    ("dist_sin_amp[0]", "disturbance"), ("dist_sin_amp[1]", "disturbance"),
 )
 
 DISTRIBUTIONS = ("uniform", "normal")
@@ -47,11 +47,8 @@ DISTRIBUTIONS = ("uniform", "normal")
 #: Largest number of runs of one call (the table of draws and metrics stays below a few hundred MB).
 MAX_RUNS = 1_000_000
 
-#: Metric columns summarised by :attr:`MonteCarloResult.summary`.
-SUMMARY_COLUMNS = (
-    "transmissions_1", "transmissions_2", "steady_std_1", "steady_std_2", "steady_max_1", "steady_max_2",
-    "funnel_margin_1", "funnel_margin_2", "peak_u_1", "peak_u_2",
-)
+#: Metric columns summarised by :attr:`MonteCarloResult.summary`: the per-axis figures of merit.
+SUMMARY_COLUMNS = tuple(c for c in METRIC_COLUMNS if c.endswith(("[0]", "[1]")))
 
 
 @dataclass
@@ -61,7 +58,7 @@ class MonteCarloResult:
     Attributes
     ----------
     runs : pandas.DataFrame
-        One row per run (index ``run``): the perturbed values (``K11`` ... ``dist_sin_amp_2``)
+        One row per run (index ``run``): the perturbed values (``K11`` ... ``dist_sin_amp[1]``)
         and the metrics columns of :data:`memsgyro_ctrl.batch.METRIC_COLUMNS`.
     nominal : dict
         The metrics of the unperturbed configuration (run in the same batch).
@@ -96,6 +93,12 @@ class MonteCarloResult:
     def __repr__(self) -> str:
         return (f"MonteCarloResult(n={self.n}, seed={self.seed}, uncertainty={self.uncertainty}, "
                 f"in_funnel_share={self.in_funnel_share:.3f})")
+
+    def _repr_html_(self) -> str:
+        """How the runs were drawn and the spread of each figure of merit, for notebooks."""
+        from .._repr import montecarlo_html
+
+        return montecarlo_html(self)
 
 
 def _check_uncertainty(uncertainty, distribution) -> dict:

@@ -52,7 +52,9 @@ class MalformedRowWarning(UserWarning):
 #: The settings that, with the base configuration and the grid names, define a sweep file.
 RUN_SETTINGS = ("T", "dt", "mode", "controller", "estimator", "quantizer", "t_from")
 
-META_FORMAT = "memsgyro_ctrl.sweep/1"
+META_FORMAT = "memsgyro_ctrl.sweep/2"
+#: Files of this format name their per-axis columns 1-based (``steady_std_1``): not resumable.
+_OLD_FORMATS = ("memsgyro_ctrl.sweep/1",)
 
 
 # ----------------------------------------------------------------------------- points and keys
@@ -351,13 +353,30 @@ class SweepResult:
     n_resumed: int = 0
     info: dict = field(default_factory=dict)
 
-    def pareto(self, axis: int = 1, x: str = "transmissions", y: str = "steady_std"):
-        """The Pareto-optimal rows (fewest transmissions, smallest steady std) of one axis."""
-        return self.table[pareto_mask(self.table, f"{x}_{axis}", f"{y}_{axis}")]
+    def pareto(self, axis: int = 0, x: str = "transmissions", y: str = "steady_std"):
+        """The Pareto-optimal rows (fewest transmissions, smallest steady std) of one axis.
 
-    def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std"):
-        """:func:`plot_pareto` of this sweep."""
-        return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names)
+        ``axis`` is 0 (drive) or 1 (sense): the rows are ranked on the columns ``x[axis]``
+        and ``y[axis]`` (``transmissions[0]`` and ``steady_std[0]`` by default).
+        """
+        if isinstance(axis, bool) or axis not in (0, 1):
+            raise ValidationError("axis", axis, "0 (drive) or 1 (sense), as the table's columns are indexed")
+        return self.table[pareto_mask(self.table, f"{x}[{axis}]", f"{y}[{axis}]")]
+
+    def plot_pareto(self, path=None, x: str = "transmissions", y: str = "steady_std", *, ax=None):
+        """:func:`plot_pareto` of this sweep (the front's points labelled by the grid names)."""
+        return plot_pareto(self.table, path=path, x=x, y=y, label_by=self.names, ax=ax)
+
+    def __repr__(self) -> str:
+        ok = int((self.table["status"] == "ok").sum()) if "status" in self.table else 0
+        return (f"SweepResult({len(self.table)} points over {', '.join(self.names)}; {ok} inside the funnel; "
+                f"{self.n_computed} run, {self.n_resumed} resumed; path={self.path!r})")
+
+    def _repr_html_(self) -> str:
+        """The sweep's settings, its Pareto fronts and its first rows, for notebooks."""
+        from .._repr import sweep_html
+
+        return sweep_html(self)
 
 
 def pareto_mask(table, x: str, y: str) -> np.ndarray:
@@ -378,7 +397,7 @@ def pareto_mask(table, x: str, y: str) -> np.ndarray:
     return mask
 
 
-def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std", label_by=None):
+def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std", label_by=None, *, ax=None):
     """The trade-off of a sweep: ``x`` against ``y`` per axis, the Pareto front drawn.
 
     Parameters
@@ -388,28 +407,39 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
     path : str, optional
         Write the figure there (PNG, atomically); refuses nothing: the caller chooses the path.
     x, y : str
-        Metric names without the axis suffix (``transmissions``, ``steady_std``, ``steady_max`` ...).
+        Metric names without the axis index (``transmissions``, ``steady_std``, ``steady_max`` ...).
     label_by : list of str, optional
         Grid names used to label the front's points.
+    ax : array of 2 matplotlib.axes.Axes, optional
+        Draw on these (drive, sense); default a new figure (as :mod:`memsgyro_ctrl.plotting` makes them).
 
     Returns
     -------
-    matplotlib.figure.Figure
+    numpy.ndarray of matplotlib.axes.Axes, shape (1, 2)
     """
-    import matplotlib
+    from .. import plotting
 
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    axes, made = plotting._axes_grid(ax, 1, 2, width=10.0, row_height=4.0)
+    with plotting._style():
+        _draw_pareto(axes[0], table, x, y, label_by)
+        fig = axes[0, 0].figure
+        if made:
+            fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
+        if path is not None:
+            from .._io import atomic_savefig
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+            atomic_savefig(fig, path, dpi=130)
+    return axes
+
+
+def _draw_pareto(axes, table, x, y, label_by):
     ok = np.asarray(table["status"] == "ok")
     for k, ax in enumerate(axes):
-        cx, cy = f"{x}_{k + 1}", f"{y}_{k + 1}"
+        cx, cy = f"{x}[{k}]", f"{y}[{k}]"
         xs, ys = np.asarray(table[cx], float), np.asarray(table[cy], float)
         ax.scatter(xs[ok], ys[ok], s=18, color="0.6", label="inside the funnel")
-        if (~ok).any():
-            fin = ~ok & np.isfinite(xs) & np.isfinite(ys)
+        fin = ~ok & np.isfinite(xs) & np.isfinite(ys)
+        if fin.any():
             ax.scatter(xs[fin], ys[fin], s=24, marker="x", color="tab:red", label="left the funnel")
         m = pareto_mask(table, cx, cy)
         order = np.argsort(xs[m])
@@ -418,19 +448,11 @@ def plot_pareto(table, path=None, x: str = "transmissions", y: str = "steady_std
             for i in np.nonzero(m)[0]:
                 txt = ", ".join(f"{nm}={_short(table[nm].iloc[i])}" for nm in label_by)
                 ax.annotate(txt, (xs[i], ys[i]), fontsize=6, xytext=(3, 3), textcoords="offset points")
-        ax.set_xlabel(f"{x} (axis {k + 1}, {'drive' if k == 0 else 'sense'})")
-        ax.set_ylabel(f"{y} of e_p (axis {k + 1})")
+        ax.set_xlabel(f"{cx} ({'drive' if k == 0 else 'sense'} axis)")
+        ax.set_ylabel(f"{cy} of e_p")
         ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("Quantizer trade-off: data size against steady-state accuracy")
-    fig.tight_layout()
-    if path is not None:
-        from .._io import atomic_savefig
-
-        atomic_savefig(fig, path, dpi=130)
-        plt.close(fig)
-    return fig
 
 
 def _short(v):
@@ -640,6 +662,13 @@ def _check_meta(path: str, meta: dict) -> None:
                               hint=f"Reading it fails ({exc}); pass overwrite=True (--force) to start again.") from None
     if not isinstance(old, dict):
         raise ValidationError("out", path, f"a sweep file whose settings file {mp} is a JSON object")
+    if old.get("format") in _OLD_FORMATS:
+        raise ValidationError(
+            "resume", True, f"used on a sweep file of the current format ({META_FORMAT})",
+            hint=f"{path} was written by an earlier version whose per-axis columns are 1-based (steady_std_1, "
+                 "steady_std_2); the table now names them steady_std[0], steady_std[1]. Run the sweep again "
+                 "with overwrite=True (or into a new file).",
+        )
     for k in ("format", "names", "settings", "base_config"):
         if old.get(k) != json.loads(json.dumps(meta[k])):
             raise ValidationError(
