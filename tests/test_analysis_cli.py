@@ -30,10 +30,11 @@ def test_analyze_is_registered():
 @pytest.fixture(scope="module")
 def outdir(tmp_path_factory):
     out = tmp_path_factory.mktemp("analyze")
-    assert _main(["analyze", "--out", str(out), "--points", "2", "--quick"]) == 0
+    assert _main(["analyze", "--out", str(out), "--points", "2", "--quick", "--scan-points", "40"]) == 0
     return out
 
 
+@pytest.mark.slow
 def test_analyze_writes_figures_and_tables(outdir):
     for name in FIGURES + ("analysis_summary.md", "resonances.csv", "frozen_margins.csv", "floquet.csv",
                            "describing_function.csv"):
@@ -44,8 +45,19 @@ def test_analyze_writes_figures_and_tables(outdir):
     assert float(fq[0]["abs"]) < 1.0  # the orbit is stable
     md = (outdir / "analysis_summary.md").read_text()
     assert "Floquet" in md and "sqrt eig K" in md and not re.search(r"\bnan\b", md.lower())
+    sc = list(csv.DictReader((outdir / "frozen_scan.csv").read_text().splitlines()))
+    assert len(sc) == 40 and {"t", "max_re_pole", "stable", "S_peak_db", "dm", "circle_margin"} <= set(sc[0])
+    # the summary states the scan, that frozen time is a heuristic, and the Floquet result beside it
+    assert "Dense frozen-time scan (40 points" in md and "only a heuristic" in md and "decay rate" in md
+    assert "disk margin, both loops at once" in md
 
 
+def test_analyze_rejects_a_scan_of_one_point(tmp_path, capsys):
+    assert _main(["analyze", "--out", str(tmp_path / "x"), "--scan-points", "1"]) == 2
+    assert "--scan-points" in capsys.readouterr().err
+
+
+@pytest.mark.slow
 def test_analyze_refuses_to_overwrite(outdir, capsys):
     assert _main(["analyze", "--out", str(outdir), "--points", "1", "--quick"]) == 1
     assert "--force" in capsys.readouterr().err

@@ -87,9 +87,15 @@ def test_margins_of_a_known_loop():
         assert a["wpc"] == pytest.approx(math.sqrt(3), rel=1e-3)
         assert a["pm_deg"] == pytest.approx(180 - 3 * math.degrees(math.atan(wc)), abs=0.05)
         assert a["wgc"] == pytest.approx(wc, rel=1e-3)
+    # the peaks are exact norms: equal to a dense grid's (2e6 points about them), above the coarse grid's
     Lw = 2 / (1j * omega + 1) ** 3
-    assert m["S_peak"] == pytest.approx(np.max(np.abs(1 / (1 + Lw))), rel=1e-9)
-    assert m["T_peak"] == pytest.approx(np.max(np.abs(Lw / (1 + Lw))), rel=1e-9)
+    wd = np.linspace(0.2, 2.0, 2_000_001)
+    Ld = 2 / (1j * wd + 1) ** 3
+    assert m["S_peak"] == pytest.approx(np.max(np.abs(1 / (1 + Ld))), rel=3e-9)
+    assert m["T_peak"] == pytest.approx(np.max(np.abs(Ld / (1 + Ld))), rel=3e-9)
+    assert m["S_peak"] >= np.max(np.abs(1 / (1 + Lw))) and m["T_peak"] >= np.max(np.abs(Lw / (1 + Lw)))
+    for a in m["axes"]:  # decoupled: the loop-at-a-time sensitivity is the MIMO one
+        assert 1 / a["sm"] == pytest.approx(m["S_peak"], rel=3e-9)
     assert m["nominal_stable"] and m["circle_ok"]
     assert m["circle_margin"] == pytest.approx(1 / (0.05 * m["T_peak"]))
 

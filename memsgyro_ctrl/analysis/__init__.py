@@ -5,6 +5,9 @@
 - :mod:`.linearize`: the closed loop linearised along its orbit (``control.linearize``), the loop
   broken at the plant input, margins and sensitivity peaks, the circle-criterion check for the
   quantizer's sector;
+- :mod:`.norms`: exact L-infinity norms (Hamiltonian bisection), mu and disk margins;
+- :mod:`.scan`: the frozen loop at thousands of points of the orbit, stable fraction,
+  unstable intervals, margins against time;
 - :mod:`.floquet`: the variational equation along the periodic orbit, monodromy matrix, Floquet
   multipliers;
 - :mod:`.describing`: the logarithmic quantizer as a ``control.DescribingFunctionNonlinearity``;
@@ -12,6 +15,7 @@
 """
 
 from . import report
+from .scan import SCAN_COLUMNS, FrozenScan, frozen_scan
 from .describing import LogQuantizerNonlinearity, describing_function_numeric, limit_cycles, sector
 from .floquet import (
     FloquetResult,
@@ -29,31 +33,47 @@ from .linearize import (
     DEFAULT_OMEGA,
     FrozenLinearization,
     build_open_loop,
+    close_unity,
+    default_window,
     frozen_linearization,
+    linearize_open,
+    open_at_plant_input,
     loop_at_a_time,
     loop_margins,
     orbit_states,
     state_vector,
 )
+from .norms import disk_margin_mimo, disk_margin_siso, linf_norm, mu_diag2
 from .plant import Resonances, coriolis_coupling, plant_ss, plant_tf, resonances
 
 __all__ = [
     "DEFAULT_OMEGA",
+    "SCAN_COLUMNS",
     "FloquetResult",
     "FrozenLinearization",
+    "FrozenScan",
     "LogQuantizerNonlinearity",
     "OrbitFloquet",
     "PeriodicOrbit",
     "Resonances",
     "build_open_loop",
+    "close_unity",
     "coriolis_coupling",
+    "default_window",
     "describing_function_numeric",
+    "disk_margin_mimo",
+    "disk_margin_siso",
     "floquet",
     "frozen_linearization",
+    "frozen_scan",
+    "linearize_open",
+    "linf_norm",
     "limit_cycles",
     "loop_at_a_time",
     "loop_margins",
     "monodromy",
+    "mu_diag2",
+    "open_at_plant_input",
     "orbit_floquet",
     "orbit_jacobian",
     "orbit_states",

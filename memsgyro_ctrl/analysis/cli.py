@@ -11,7 +11,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--preset", default="paper", choices=["paper", "paper_as_printed"])
     p.add_argument("--points", type=int, default=24, help="frozen-time points over one reference period (24)")
     p.add_argument("--t-from", type=float, default=0.5, help="first point in s, after the funnel's transient (0.5)")
-    p.add_argument("--quick", action="store_true", help="smaller grids; Floquet checked by grid refinement")
+    p.add_argument("--quick", action="store_true", help="smaller grids (scan of 300 points); Floquet checked by grid refinement")
+    p.add_argument("--scan-points", type=int, default=None,
+                   help="points of the dense frozen-time scan over the window (10000; 300 with --quick)")
     p.add_argument("--force", action="store_true", help="replace existing files in --out")
     p.set_defaults(func=run)
 
@@ -26,13 +28,17 @@ def run(args) -> int:
     if args.points < 1:
         print(f"memsgyro analyze: --points must be >= 1 (got {args.points}).", file=sys.stderr)
         return 2
+    if args.scan_points is not None and args.scan_points < 2:
+        print(f"memsgyro analyze: --scan-points must be >= 2 (got {args.scan_points}).", file=sys.stderr)
+        return 2
     existing = [f for f in ("analysis_summary.md", "plant_bode.png") if os.path.exists(os.path.join(args.out, f))]
     if existing and not args.force:
         print(f"memsgyro analyze: {args.out} already holds {existing[0]}; pass --force to replace.", file=sys.stderr)
         return 1
     cfg = getattr(mg.presets, args.preset)()
     try:
-        r = analyze(cfg, args.out, n_points=args.points, t_from=args.t_from, quick=args.quick, verbose=True)
+        r = analyze(cfg, args.out, n_points=args.points, t_from=args.t_from, quick=args.quick, verbose=True,
+                    scan_points=args.scan_points)
     except mg.SimulationError as exc:
         print(f"memsgyro analyze: {exc}", file=sys.stderr)
         return 1
@@ -44,6 +50,14 @@ def run(args) -> int:
           f"PM2 {min(x['pm2_deg'] for x in rows):.1f}..{max(x['pm2_deg'] for x in rows):.1f} deg, "
           f"peak S up to {max(x['S_peak_db'] for x in rows):.1f} dB, circle margin >= "
           f"{min(x['circle_margin'] for x in rows):.2f}")
+    sc = r["scan"]
+    ex = sc.extremes()
+    iv = ", ".join(f"{a:.3f}-{b:.3f}" for a, b in sc.unstable_intervals) or "none"
+    print(f"dense scan ({len(sc.table)} points over {sc.window[0]:g}..{sc.window[1]:.4f} s): frozen loop stable at "
+          f"{100 * sc.stable_fraction:.1f} % of them, unstable in {iv} s (max Re pole up to "
+          f"{ex['max_re_pole'][2]:.0f} 1/s); over the stable points PM2 >= {ex['pm2_deg'][0]:.1f} deg, "
+          f"disk margin (both loops) >= {ex['dm'][0]:.3g}, circle margin >= {ex['circle_margin'][0]:.2f}. "
+          f"Frozen time is a heuristic for this time-varying loop; see the Floquet line.")
     print(f"orbit: spectral radius {s['spectral_radius']:.3g}, decay rate {s['decay_rate']:.3f} 1/s "
           f"(check {s['decay_rate_check']:.3f}); frozen max Re eig up to {s['frozen_max_re_max']:.1f} 1/s")
     for f in r["files"]:

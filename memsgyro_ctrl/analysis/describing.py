@@ -161,8 +161,10 @@ class LogQuantizerNonlinearity(ct.DescribingFunctionNonlinearity):
 def describing_function_numeric(F, A, n_points: int = 20000, bias: float = 0.0) -> float:
     """First Fourier sine coefficient of ``F(bias + A sin th)`` over one period, divided by A.
 
-    A plain midpoint rule (an independent check of the exact formula; its error is of the
-    order of one jump over ``n_points``).
+    A plain midpoint rule, kept beside ``control.describing_function`` on purpose: it is the
+    independent check of the exact staircase formula (its error is of the order of one jump
+    over ``n_points``), and unlike the library it takes a ``bias``. The report and the tests
+    compare all three.
     """
     A = float(A)
     if not (math.isfinite(A) and A > 0):
@@ -174,9 +176,7 @@ def describing_function_numeric(F, A, n_points: int = 20000, bias: float = 0.0) 
 
 def _closed_stable(L, k: float) -> bool:
     """Is the SISO loop ``k L`` stable under unity negative feedback?"""
-    A, B, C, D = (np.asarray(m, float) for m in (L.A, L.B, L.C, L.D))
-    Acl = A - k * B @ np.linalg.solve(np.eye(D.shape[0]) + k * D, C)
-    return bool(np.linalg.eigvals(Acl).real.max() < 0)
+    return bool(np.linalg.eigvals(ct.feedback(k * ct.ss(L), 1).A).real.max() < 0)
 
 
 def limit_cycles(fl, cfg: Config, amplitudes=None) -> list[dict]:

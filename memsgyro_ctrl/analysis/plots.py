@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import control as ct
 import numpy as np
 
 from .describing import LogQuantizerNonlinearity, describing_function_numeric
@@ -53,7 +54,7 @@ def plot_plant_bode(cfg, omega=None):
     for (i, j), lab in names.items():
         axs[0].semilogx(w, 20 * np.log10(np.abs(R[i, j])), color=colors[(i, j)], lw=1.2, label=lab)
         axs[1].semilogx(w, np.degrees(np.angle(R[i, j])), color=colors[(i, j)], lw=1.2, label=lab)
-    smax = np.array([np.linalg.svd(R[:, :, k], compute_uv=False)[0] for k in range(w.size)])
+    smax = ct.singular_values_response(plant_ss(cfg), w).magnitude[0, 0]
     axs[0].semilogx(w, 20 * np.log10(smax), color="k", lw=0.6, alpha=0.5, label="sigma_max P")
     axs[0].semilogx(w, 20 * np.log10(np.abs(cc["P12_norot"])), "k--", lw=0.9, label="P12 = P21 with Omega_z = 0")
     axs[2].semilogx(w, 20 * np.log10(np.maximum(cc["asym"], 1e-300)), "C4", lw=1.2,

@@ -15,25 +15,31 @@ from .describing import LogQuantizerNonlinearity, describing_function_numeric, l
 from .floquet import orbit_floquet
 from .linearize import frozen_linearization
 from .plant import coriolis_coupling, resonances
+from .scan import frozen_scan
 
-__all__ = ["FIGURES", "analyze", "describing_function_checks", "quantized_spectrum"]
+__all__ = ["FIGURES", "SCAN_POINTS", "analyze", "describing_function_checks", "quantized_spectrum"]
 
 #: The figures :func:`analyze` writes, by file name.
 FIGURES = ("plant_bode.png", "loop_bode.png", "margins_along_orbit.png", "circle_check.png",
-           "describing_function.png", "floquet.png")
+           "frozen_scan.png", "describing_function.png", "floquet.png")
+
+#: Points of the dense frozen-time scan, full and ``quick``.
+SCAN_POINTS = {"full": 10000, "quick": 300}
 
 
-def describing_function_checks(cfg: Config, axis: int = 0, amplitudes=(0.3, 0.5, 0.6, 1.0, 3.0, 10.0, 100.0, 1e4)):
+def describing_function_checks(cfg: Config, axis: int = 0, amplitudes=(0.3, 0.5, 0.6, 1.0, 3.0, 10.0, 100.0, 1e4),
+                               n_fourier: int = 200000):
     """Exact DF of the LQ against the numerical Fourier coefficient and ``control.describing_function``.
 
-    Returns a list of rows ``{A, exact, fourier, control, exact_bounded}``.
+    ``n_fourier``: points of the midpoint rule. Returns a list of rows ``{A, exact, fourier,
+    control, exact_bounded}``.
     """
     Fu = LogQuantizerNonlinearity(cfg.quantizer.u_min[axis], cfg.quantizer.level_ratio[axis], None)
     Fb = LogQuantizerNonlinearity.from_config(cfg, axis)
     rows = []
     for A in amplitudes:
         rows.append({
-            "A": float(A), "exact": Fu.describing_function(A), "fourier": describing_function_numeric(Fu, A, 200000),
+            "A": float(A), "exact": Fu.describing_function(A), "fourier": describing_function_numeric(Fu, A, n_fourier),
             "control": float(np.real(np.ravel(ct.describing_function(Fu, A, num_points=4000, try_method=False))[0])),
             "exact_bounded": Fb.describing_function(A),
         })
@@ -107,8 +113,50 @@ def _md_table(rows, cols, heads=None):
     return "\n".join(out)
 
 
+def _scan_summary(sc, of, cfg) -> list[str]:
+    """The scan's paragraph and table of the summary, with the Floquet result beside it."""
+    ex = sc.extremes()
+    iv = ", ".join(f"{a:.3f}-{b:.3f}" for a, b in sc.unstable_intervals) or "none"
+    s = of.summary()
+    heads = {"pm1_deg": "phase margin PM1, drive loop at a time [deg]",
+             "pm2_deg": "phase margin PM2, sense loop at a time [deg]",
+             "dm1": "disk margin, drive loop at a time [-]", "dm2": "disk margin, sense loop at a time [-]",
+             "dm": "disk margin, both loops at once [-]", "dgm_db": "its gain margin [dB]",
+             "dpm_deg": "its phase margin [deg]", "S_peak_db": "peak sigma_max S [dB]", "T_peak": "peak sigma_max T",
+             "circle_margin": "circle margin 1/(eta ||T||_inf)"}
+    rows = [{"q": heads[k], "min": v[0], "median": v[1], "max": v[2]} for k, v in ex.items() if k in heads]
+    n = len(sc.table)
+    tb = sc.table
+    if "in_layer2" in tb and (~tb["stable"]).any():
+        layer = (f"Of the unstable points, {100 * tb.loc[~tb['stable'], 'in_layer2'].mean():.0f} % have the sense axis in "
+                 f"the law's boundary layer |e_v2 v2| < beta1 (which holds at {100 * tb['in_layer2'].mean():.0f} % of all "
+                 f"points) and {100 * tb.loc[~tb['stable'], 'in_layer1'].mean():.0f} % the drive axis (at "
+                 f"{100 * tb['in_layer1'].mean():.0f} % of all points); frozen_scan.png marks the layer. ")
+    else:
+        layer = ""
+    return [
+        f"## Dense frozen-time scan ({n} points over [{sc.window[0]:g}, {sc.window[1]:.4f}] s)", "",
+        (f"The frozen closed loop (quantizer as gain 1) is stable at {100 * sc.stable_fraction:.1f} % of the points "
+         f"and unstable in the intervals {iv} s; max Re pole {ex['max_re_pole'][0]:.1f} .. "
+         f"{ex['max_re_pole'][2]:.1f} 1/s. {layer}Margins over the stable points (peaks by exact L-infinity norms, "
+         f"loop-at-a-time phase margins on the frequency grid; next to an unstable interval every margin goes "
+         f"to 0):"), "",
+        _md_table(rows, ["q", "min", "median", "max"], ["quantity", "min", "median", "max"]), "",
+        (f"A frozen-time picture is only a heuristic for a time-varying loop. Beside it, the Floquet analysis of "
+         f"the disturbance-free periodic orbit (next section) gives a spectral radius {s['spectral_radius']:.3g} "
+         f"of the monodromy matrix, a decay rate {s['decay_rate']:.2f} 1/s: that orbit is exponentially stable, "
+         f"although its own frozen loops are unstable over {100 * s['frozen_unstable_fraction']:.1f} % of its "
+         f"period."
+         + (" With the disturbance on, the orbit scanned here is not periodic with the reference, so the window "
+            "is a window, not a period, and no Floquet result applies to it."
+            if any(a != 0 for a in cfg.disturbance.cos_amp + cfg.disturbance.sin_amp) else "")),
+        "",
+    ]
+
+
 def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", n_points: int = 24,
-            t_from: float = 0.5, quick: bool = False, overwrite: bool = True, verbose: bool = False) -> dict:
+            t_from: float = 0.5, quick: bool = False, overwrite: bool = True, verbose: bool = False,
+            scan_points: int | None = None) -> dict:
     """Run the linear analysis and write its figures (PNG) and tables (CSV, Markdown) into ``out``.
 
     Parameters
@@ -122,16 +170,21 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     t_from : float
         First point (after the funnel's transient).
     quick : bool
-        Smaller grids: the Floquet check by grid refinement instead of Radau, fewer steps.
+        Smaller grids: the Floquet product with 1500 steps checked by 3000 instead of 6000
+        checked by Radau, a Fourier check with 2e4 points instead of 2e5, a scan of 300 points
+        instead of 10,000.
     overwrite : bool
         Replace existing files.
     verbose : bool
         Print progress.
+    scan_points : int, optional
+        Points of the dense scan :func:`~.scan.frozen_scan` over the same window (default
+        :data:`SCAN_POINTS`).
 
     Returns
     -------
     dict
-        ``resonances``, ``frozen`` (FrozenLinearization), ``floquet`` (OrbitFloquet), ``df``
+        ``resonances``, ``frozen`` (FrozenLinearization), ``scan`` (FrozenScan), ``floquet`` (OrbitFloquet), ``df``
         (rows of :func:`describing_function_checks`), ``limit_cycles`` (rows of
         :func:`~.describing.limit_cycles`), ``spectrum`` (rows of :func:`quantized_spectrum`),
         ``files`` (written paths).
@@ -180,14 +233,20 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     save(plots.plot_circle_check(fl), "circle_check.png")
     fr_rows = fl.table()
 
+    n_scan = SCAN_POINTS["quick" if quick else "full"] if scan_points is None else scan_points
+    say(f"dense frozen-time scan, {n_scan} points ...")
+    sc = frozen_scan(cfg, t_from=t_from, n=n_scan)
+    save(sc.plot_summary()[0].figure, "frozen_scan.png")
+    sc_rows = sc.table.to_dict("records")
+
     say("describing function ...")
-    df_rows = describing_function_checks(cfg)
+    df_rows = describing_function_checks(cfg, n_fourier=20000 if quick else 200000)
     lc_rows = limit_cycles(fl, cfg)
     sp_rows = quantized_spectrum(cfg)
     save(plots.plot_describing_function(cfg), "describing_function.png")
 
     say("Floquet analysis of the periodic orbit ...")
-    of = orbit_floquet(cfg, n_steps=3000 if quick else 6000, check="refine" if quick else "solve_ivp",
+    of = orbit_floquet(cfg, n_steps=1500 if quick else 6000, check="refine" if quick else "solve_ivp",
                        rtol=1e-8)
     save(plots.plot_floquet(of, fl), "floquet.png")
     r = of.result
@@ -196,7 +255,7 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
                 "qr_exponent": float(of.qr_exponents[k]), "resolved": bool(r.resolved[k])}
                for k in range(r.multipliers.size)]
 
-    for name, rows in (("resonances.csv", res_rows), ("frozen_margins.csv", fr_rows),
+    for name, rows in (("resonances.csv", res_rows), ("frozen_margins.csv", fr_rows), ("frozen_scan.csv", sc_rows),
                        ("describing_function.csv", df_rows), ("floquet.csv", fq_rows),
                        ("limit_cycles.csv", lc_rows), ("quantized_spectrum.csv", sp_rows)):
         if not rows:
@@ -217,11 +276,16 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
         "",
         (f"## Frozen-time loops at the plant input (quantizer as gain 1; sector [1-eta, 1+eta], "
         f"eta = {eta[0]:.5f}, {eta[1]:.5f})"), "",
-        _md_table(fr_rows, ["t", "max_re_pole", "nominal_stable", "pm1_deg", "gm1_db", "pm2_deg", "gm2_db", "sm1", "sm2", "S_peak_db",
-                            "T_peak", "circle_margin", "circle_ok", "corners_stable"],
+        (f"{len(fr_rows)} points over one reference period; peaks of S and T from exact L-infinity norms; "
+         "DM: balanced disk margins, loop at a time (DM1, DM2) and both loops at once (DM)."), "",
+        _md_table(fr_rows, ["t", "max_re_pole", "nominal_stable", "pm1_deg", "gm1_db", "pm2_deg", "gm2_db", "sm1", "sm2",
+                            "dm1", "dm2", "dm", "dpm_deg", "S_peak_db", "T_peak", "circle_margin", "circle_ok",
+                            "corners_stable"],
                   ["t [s]", "max Re pole", "stable", "PM1 [deg]", "GM1 [dB]", "PM2 [deg]", "GM2 [dB]", "min|1+L1|",
-                   "min|1+L2|", "peak S [dB]", "peak T", "1/(eta peak T)", "circle ok", "corners stable"]),
+                   "min|1+L2|", "DM1", "DM2", "DM", "disk PM [deg]", "peak S [dB]", "peak T", "1/(eta peak T)",
+                   "circle ok", "corners stable"]),
         "",
+        *_scan_summary(sc, of, cfg),
         "## Periodic orbit (reference only, disturbance off): Floquet", "",
         (f"Period T = {s['period']:.6f} s from t0 = {s['t0']:.4f} s; periodicity of the run "
         f"max|x(t0+T) - x(t0)| = {s['periodicity']:.2e}. Spectral radius of the monodromy matrix "
@@ -250,5 +314,5 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     with open(path, "w") as fh:
         fh.write("\n".join(md))
     files.append(path)
-    return {"resonances": res, "frozen": fl, "floquet": of, "df": df_rows, "limit_cycles": lc_rows,
+    return {"resonances": res, "frozen": fl, "scan": sc, "floquet": of, "df": df_rows, "limit_cycles": lc_rows,
             "spectrum": sp_rows, "files": files}
