@@ -55,9 +55,9 @@ def run(args) -> int:
     iv = ", ".join(f"{a:.3f}-{b:.3f}" for a, b in sc.unstable_intervals) or "none"
     print(f"dense scan ({len(sc.table)} points over {sc.window[0]:g}..{sc.window[1]:.4f} s): frozen loop stable at "
           f"{100 * sc.stable_fraction:.1f} % of them, unstable in {iv} s (max Re pole up to "
-          f"{ex['max_re_pole'][2]:.0f} 1/s); over the stable points PM2 >= {ex['pm2_deg'][0]:.1f} deg, "
-          f"disk margin (both loops) >= {ex['dm'][0]:.3g}, circle margin >= {ex['circle_margin'][0]:.2f}. "
-          f"Frozen time is a heuristic for this time-varying loop; see the Floquet line.")
+          f"{ex['max_re_pole'][2]:.0f} 1/s); median over the stable points: disk margin (both loops) "
+          f"{ex['dm'][1]:.3g}, circle margin {ex['circle_margin'][1]:.2f} (both -> 0 at the ends of the unstable "
+          f"intervals). Frozen time is only a heuristic for this time-varying loop; see the Floquet line.")
     print(f"orbit: spectral radius {s['spectral_radius']:.3g}, decay rate {s['decay_rate']:.3f} 1/s "
           f"(check {s['decay_rate_check']:.3f}); frozen max Re eig up to {s['frozen_max_re_max']:.1f} 1/s")
     for f in r["files"]:

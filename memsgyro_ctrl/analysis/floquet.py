@@ -343,6 +343,11 @@ def orbit_jacobian(cfg: Config, orbit: PeriodicOrbit | None = None, estimator: s
         f = _EngineRHS(cfg, estimator)
         eps = 1e-7 if eps is None else float(eps)
 
+        # Central differences written here, not scipy.differentiate.jacobian: at a boundary-layer
+        # point of the orbit (t = 0.8767) scipy's default (initial step 0.5, Richardson
+        # extrapolation) does not converge and is off by 3.5e-3 of the largest entry; with an
+        # initial step of 1e-4 it agrees with these to 2e-8 but takes 17 ms a Jacobian against
+        # 0.06 ms, and the Floquet analysis needs about 10^4 of them.
         def A_tx(t, x):
             x = np.asarray(x, float)
             J = np.empty((x.size, x.size))
