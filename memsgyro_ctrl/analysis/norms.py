@@ -30,7 +30,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import ValidationError
 
-__all__ = ["disk_margin_mimo", "disk_margin_siso", "linf_norm", "mu_diag2", "sigma_max"]
+__all__ = ["disk_margin_mimo", "disk_margin_siso", "linf_norm", "mu_diag2", "mu_peak", "sigma_max"]
 
 
 def _abcd(sys):
@@ -46,24 +46,11 @@ def _abcd(sys):
 
 
 def sigma_max(A, B, C, D, omega) -> np.ndarray:
-    """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at each ``w`` of ``omega``.
-
-    One eigendecomposition of ``A`` and then a diagonal solve per frequency, falling back to a
-    dense solve per frequency when ``A`` is badly diagonalisable.
-    """
-    w = np.atleast_1d(np.asarray(omega, float))
-    n = A.shape[0]
-    if n == 0:
+    """Largest singular value of ``G(j w) = C (j w I - A)^-1 B + D`` at each ``w`` of ``omega``."""
+    if A.shape[0] == 0:
+        w = np.atleast_1d(np.asarray(omega, float))
         return np.full(w.size, np.linalg.svd(D, compute_uv=False)[0] if D.size else 0.0)
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
-        Bt = np.linalg.solve(V, B)
-        Ct = C @ V
-        R = np.einsum("ik,fk,kj->fij", Ct, 1.0 / (1j * w[:, None] - lam[None, :]), Bt) + D
-    else:
-        eye = np.eye(n)
-        R = np.array([C @ np.linalg.solve(1j * wk * eye - A, B) + D for wk in w])
-    return np.linalg.svd(R, compute_uv=False)[:, 0]
+    return np.linalg.svd(_freq_response((A, B, C, D), omega), compute_uv=False)[:, 0]
 
 
 def _hamiltonian(A, B, C, D, g):
@@ -180,12 +167,22 @@ def mu_diag2(M) -> np.ndarray:
     return np.sqrt(0.5 * (F + np.sqrt(np.clip(F * F - 4.0 * det * det, 0.0, None))))
 
 
-def _freq_response(sys, omega):
+def _freq_response(sys, omega) -> np.ndarray:
+    """``G(j w)`` at each ``w``, shape ``(nw, p, m)``.
+
+    One eigendecomposition of ``A`` and a diagonal solve per frequency (python-control's
+    ``frequency_response`` solves a dense system per frequency, 20-30 times slower for the
+    thousands of responses of a scan); a dense solve per frequency when ``A`` is badly
+    diagonalisable.
+    """
     A, B, C, D = _abcd(sys)
     w = np.atleast_1d(np.asarray(omega, float))
     lam, V = np.linalg.eig(A)
-    Bt = np.linalg.solve(V, B)
-    return np.einsum("ik,fk,kj->fij", C @ V, 1.0 / (1j * w[:, None] - lam[None, :]), Bt) + D
+    if np.linalg.cond(V) < 1e8:
+        Bt = np.linalg.solve(V, B)
+        return np.einsum("ik,fk,kj->fij", C @ V, 1.0 / (1j * w[:, None] - lam[None, :]), Bt) + D
+    eye = np.eye(A.shape[0])
+    return np.array([C @ np.linalg.solve(1j * wk * eye - A, B) + D for wk in w])
 
 
 def disk_margin_siso(L, tol: float = 1e-9) -> dict:
@@ -222,6 +219,28 @@ def _dm_from_alpha(alpha):
     return 20 * math.log10(g), math.degrees(2 * math.atan(alpha / 2))
 
 
+def mu_peak(M, omega, poles=None, refine: int = 3) -> tuple[float, float]:
+    """``sup_w mu(M(j w))`` of a 2x2 system ``M`` (:func:`mu_diag2`) and its frequency.
+
+    Taken on ``omega`` with the damped frequencies ``|Im p|`` of ``poles`` added (where the
+    resonances are), and the ``refine`` largest interior local maxima refined by a bounded
+    scalar search (scipy).
+    """
+    w = np.asarray(omega, float)
+    if poles is not None:
+        w = np.concatenate([w, np.abs(np.imag(poles))])
+    w = np.unique(w[w >= 0])
+    mu = mu_diag2(_freq_response(M, w))
+    best_w, best = float(w[np.argmax(mu)]), float(mu.max())
+    interior = np.nonzero((mu[1:-1] >= mu[:-2]) & (mu[1:-1] >= mu[2:]))[0] + 1
+    for k in interior[np.argsort(-mu[interior])][:refine]:
+        r = minimize_scalar(lambda x: -mu_diag2(_freq_response(M, [x]))[0], bounds=(w[k - 1], w[k + 1]),
+                            method="bounded", options={"xatol": 1e-9 * w[k]})
+        if -r.fun > best:
+            best, best_w = float(-r.fun), float(r.x)
+    return best, best_w
+
+
 def disk_margin_mimo(L, omega, poles=None, refine: int = 3) -> dict:
     """Balanced multiloop disk margin: independent, simultaneous disk perturbations in every loop.
 
@@ -243,18 +262,7 @@ def disk_margin_mimo(L, omega, poles=None, refine: int = 3) -> dict:
     I2 = ct.ss([], [], [], np.eye(2))
     S = ct.feedback(I2, Lss)
     M = S - 0.5 * I2
-    w = np.asarray(omega, float)
-    if poles is not None:
-        w = np.concatenate([w, np.abs(np.imag(poles))])
-    w = np.unique(w[w >= 0])
-    mu = mu_diag2(_freq_response(M, w))
-    best_w, best = float(w[np.argmax(mu)]), float(mu.max())
-    interior = np.nonzero((mu[1:-1] >= mu[:-2]) & (mu[1:-1] >= mu[2:]))[0] + 1
-    for k in interior[np.argsort(-mu[interior])][:refine]:
-        r = minimize_scalar(lambda x: -mu_diag2(_freq_response(M, [x]))[0], bounds=(w[k - 1], w[k + 1]),
-                            method="bounded", options={"xatol": 1e-9 * w[k]})
-        if -r.fun > best:
-            best, best_w = float(-r.fun), float(r.x)
+    best, best_w = mu_peak(M, omega, poles, refine)
     gu, _ = linf_norm(M)
     alpha = 1.0 / best
     dgm, dpm = _dm_from_alpha(alpha)

@@ -170,9 +170,9 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     t_from : float
         First point (after the funnel's transient).
     quick : bool
-        Smaller grids: the Floquet product with 1500 steps checked by 3000 instead of 6000
-        checked by Radau, a Fourier check with 2e4 points instead of 2e5, a scan of 300 points
-        instead of 10,000.
+        Smaller grids: the Floquet product with 1000 steps checked by 2000 (and a QR product
+        over 20 periods) instead of 6000 checked by Radau (and 40 periods), a Fourier check with
+        2e4 points instead of 2e5, a scan of 300 points instead of 10,000.
     overwrite : bool
         Replace existing files.
     verbose : bool
@@ -246,8 +246,8 @@ def analyze(cfg: Config | None = None, out: str | os.PathLike = "analysis_out", 
     save(plots.plot_describing_function(cfg), "describing_function.png")
 
     say("Floquet analysis of the periodic orbit ...")
-    of = orbit_floquet(cfg, n_steps=1500 if quick else 6000, check="refine" if quick else "solve_ivp",
-                       rtol=1e-8)
+    of = orbit_floquet(cfg, n_steps=1000 if quick else 6000, check="refine" if quick else "solve_ivp",
+                       rtol=1e-8, n_periods_qr=20 if quick else 40)
     save(plots.plot_floquet(of, fl), "floquet.png")
     r = of.result
     fq_rows = [{"k": k + 1, "multiplier": complex(r.multipliers[k]), "abs": float(abs(r.multipliers[k])),

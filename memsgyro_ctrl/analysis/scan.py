@@ -31,7 +31,7 @@ from .linearize import (
     default_window,
     open_at_plant_input,
 )
-from .norms import _dm_from_alpha, _freq_response, linf_norm, mu_diag2
+from .norms import _dm_from_alpha, _freq_response, linf_norm, mu_peak
 
 __all__ = ["FrozenScan", "frozen_scan", "SCAN_COLUMNS"]
 
@@ -111,17 +111,7 @@ def _point_margins(A, B, C, D, eta_max, omega, poles):
         dm_i[i] = 1.0 / g
     pm = _phase_margins(Lw, omega)
     # multiloop disk margin: mu of S - I/2 on the grid and the closed-loop poles' frequencies, refined
-    w = np.unique(np.concatenate([omega, np.abs(poles.imag)]))
-    Mw = _freq_response((As, Bs, Cs, Ds - 0.5 * I2), w)
-    mu = mu_diag2(Mw)
-    k = int(np.argmax(mu))
-    best = float(mu[k])
-    if 0 < k < w.size - 1:
-        from scipy.optimize import minimize_scalar
-
-        r = minimize_scalar(lambda x: -mu_diag2(_freq_response((As, Bs, Cs, Ds - 0.5 * I2), [x]))[0],
-                            bounds=(w[k - 1], w[k + 1]), method="bounded", options={"xatol": 1e-9 * w[k]})
-        best = max(best, float(-r.fun))
+    best, _ = mu_peak((As, Bs, Cs, Ds - 0.5 * I2), omega, poles, refine=1)
     dm = 1.0 / best
     dgm, dpm = _dm_from_alpha(dm)
     return {"S_peak_db": 20 * math.log10(S_peak), "w_S_peak": wS, "T_peak": T_peak,
