@@ -46,12 +46,16 @@ def test_frozen_A_matches_finite_difference_jacobian(fl, paper):
                                    rtol=1e-3, atol=1e-2)
 
 
-def test_open_loop_closed_by_unity_is_the_closed_loop(fl):
+def test_open_loop_closed_by_unity_is_the_closed_loop(fl, paper):
+    # the loop broken at u_q and closed by u_q = u against control.linearize of the whole closed loop
+    sys = mg.build_closed_loop(paper, quantizer=None)
     for k in range(len(fl.times)):
         G = fl.G[k]
         assert G.input_labels == ["u_q[0]", "u_q[1]"] and G.output_labels == ["u[0]", "u[1]"]
         Acl = G.A + G.B @ np.linalg.solve(np.eye(2) - G.D, G.C)
-        np.testing.assert_allclose(Acl, fl.closed[k].A, rtol=0, atol=1e-6 * np.abs(Acl).max())
+        np.testing.assert_allclose(fl.closed[k].A, Acl, rtol=0, atol=1e-12 * np.abs(Acl).max())
+        A_direct = ct.linearize(sys, fl.states[k], [], t=float(fl.times[k]), eps=1e-8).A
+        np.testing.assert_allclose(Acl, A_direct, rtol=0, atol=1e-6 * np.abs(Acl).max())
         assert fl.margins[k]["nominal_stable"] == bool(np.linalg.eigvals(Acl).real.max() < 0)
 
 
@@ -133,3 +137,18 @@ def test_closing_through_quantizer_gains(fl):
                 assert np.linalg.eigvals(fl.closed_at_gain(k, g).A).real.max() < 0
     with pytest.raises(mg.ValidationError, match="gain"):
         fl.closed_at_gain(0, [np.nan, 1.0])
+
+
+def test_exact_peaks_and_disk_margins_on_the_gyroscope_loop(fl):
+    for k, r in enumerate(fl.table()):
+        m = fl.margins[k]
+        # the exact norms bound the grid from above and are attained at their frequency
+        assert m["S_peak"] >= m["sigma_S"].max() and m["T_peak"] >= m["sigma_T"].max()
+        S = ct.feedback(ct.ss([], [], [], np.eye(2)), fl.L(k))
+        sv = np.linalg.svd(S(1j * m["w_S_peak"]), compute_uv=False)[0]
+        assert sv == pytest.approx(m["S_peak"], rel=1e-9)
+        assert r["circle_margin"] == pytest.approx(1 / (fl.eta.max() * m["T_peak"]))
+        # both loops at once can tolerate no more than either loop alone, and at least the unstructured bound
+        assert r["dm"] <= min(r["dm1"], r["dm2"]) * (1 + 1e-9)
+        assert r["dm"] >= m["disk"]["alpha_unstructured"] * (1 - 1e-9)
+        assert r["dpm_deg"] == pytest.approx(math.degrees(2 * math.atan(r["dm"] / 2)))
