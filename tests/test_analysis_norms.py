@@ -111,3 +111,13 @@ def test_multiloop_disk_margin_of_decoupled_and_coupled_loops():
     Pw = ct.feedback(P, np.diag([0.0, 1.0]))[0, 0]  # channel 1 with channel 2 closed
     assert m["alpha"] < 0.5 * disk_margin_siso(Pw)["alpha"]
     assert m["alpha_unstructured"] <= m["alpha"] * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["norms", "scan", "linearize", "describing", "floquet"])
+def test_analysis_docstring_examples(name):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"memsgyro_ctrl.analysis.{name}")
+    res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert res.attempted > 0 and res.failed == 0
