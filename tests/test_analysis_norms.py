@@ -47,9 +47,10 @@ def test_mimo_static_and_feedthrough_cases():
     # high-pass: the peak is the feedthrough, at infinite frequency
     g, w = linf_norm(ct.tf([2, 0], [1, 1]))
     assert g == pytest.approx(2.0, rel=3e-9) and w == math.inf
-    # a pole on the imaginary axis: infinite peak, refused
-    with pytest.raises(mg.ValidationError, match="imaginary axis"):
-        linf_norm(ct.tf(1, [1, 0, 4]))
+    # a pole on the imaginary axis: an infinite peak at its frequency
+    assert linf_norm(ct.tf(1, [1, 0, 4])) == (math.inf, pytest.approx(2.0))
+    with pytest.raises(mg.ValidationError, match="sys"):
+        linf_norm(ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]]))
 
 
 def test_random_systems_against_a_dense_grid():
@@ -90,6 +91,9 @@ def test_mu_of_two_scalar_blocks_against_a_scaling_search():
 
 def test_disk_margin_of_an_integrator_and_against_control_disk_margins():
     # L = k/s: S - 1/2 = (s - k)/(2 (s + k)) is all-pass of gain 1/2, so alpha = 2: any gain, 90 deg
+    # a closed-loop pole on the imaginary axis (L = 1/(s^2 + 1)): no margin
+    assert disk_margin_siso(ct.tf(1, [1, 0, 1])) == {"alpha": 0.0, "dgm_db": 0.0, "dpm_deg": 0.0,
+                                                     "w": pytest.approx(math.sqrt(2))}
     d = disk_margin_siso(ct.tf(5, [1, 0]))
     assert d["alpha"] == pytest.approx(2.0, rel=1e-9) and d["dgm_db"] == math.inf and d["dpm_deg"] == 90.0
     L = ct.tf(2, [1, 3, 3, 1])

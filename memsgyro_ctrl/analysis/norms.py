@@ -68,9 +68,9 @@ def linf_norm(sys, tol: float = 1e-9, max_iter: int = 200) -> tuple[float, float
     Parameters
     ----------
     sys : control.StateSpace, control.TransferFunction or (A, B, C, D)
-        Continuous time, no pole on the imaginary axis. (For a stable system the L-infinity
-        norm is the H-infinity norm; for an unstable one it is the peak of the frequency
-        response, finite.)
+        Continuous time. (For a stable system the L-infinity norm is the H-infinity norm; for
+        an unstable one it is the peak of the frequency response, finite unless a pole is on
+        the imaginary axis: then ``(inf, |Im pole|)``.)
     tol : float
         Relative accuracy of the returned peak: the true norm lies in ``[g, (1 + 2 tol) g]``.
     max_iter : int
@@ -112,9 +112,9 @@ def linf_norm(sys, tol: float = 1e-9, max_iter: int = 200) -> tuple[float, float
         return d_inf, 0.0
     lam = np.linalg.eigvals(A)
     scale = max(1.0, float(np.abs(lam).max()))
-    if np.any(np.abs(lam.real) <= 1e-12 * scale):
-        raise ValidationError("sys", f"a pole at {lam[np.argmin(np.abs(lam.real))]:.6g}",
-                              "no pole on the imaginary axis (the peak gain is infinite there)")
+    on_axis = np.abs(lam.real) <= 1e-12 * scale
+    if np.any(on_axis):  # the response is unbounded at that pole's frequency (a margin of 0, not an error)
+        return math.inf, float(np.abs(lam.imag[on_axis]).min())
     cand = np.unique(np.concatenate([[0.0], np.abs(lam), np.abs(lam.imag)]))
     s = sigma_max(A, B, C, D, cand)
     k = int(np.argmax(s))
@@ -203,7 +203,9 @@ def disk_margin_siso(L, tol: float = 1e-9) -> dict:
     M = S - 0.5
     g, w = linf_norm(M, tol)
     alpha = 1.0 / g if g > 0 else math.inf
-    if math.isfinite(w):
+    if not math.isfinite(g):  # a closed-loop pole on the imaginary axis: no margin at all
+        dgm, dpm = 0.0, 0.0
+    elif math.isfinite(w):
         _dm, dgm, dpm = ct.disk_margins(ct.ss(L), np.array([w]))
     else:  # the peak is the feedthrough: the formulas of control.disk_margins with alpha
         dgm = 20 * math.log10((1 + alpha / 2) / (1 - alpha / 2)) if alpha < 2 else math.inf
