@@ -18,6 +18,7 @@ from .signals import (
     E_P,
     E_V,
     F_HAT,
+    H_SQ,
     RHO,
     U_Q,
     X_P,
@@ -63,9 +64,11 @@ def structure_label(controller, estimator, quantizer) -> tuple:
     return lab(controller), lab(estimator), lab(quantizer)
 
 
-def closed_loop_outputs(controller: str) -> list[str]:
-    """The output signals of :func:`build_closed_loop` with a built-in controller (per-axis names)."""
+def closed_loop_outputs(controller: str, estimator: str = "mlp") -> list[str]:
+    """The output signals of :func:`build_closed_loop` with built-in blocks (per-axis names)."""
     names = [X_P, X_V, F, XI, X_PD, X_PD_DOT, X_PD_DDOT, E_P, ALPHA, E_V, F_HAT, U, U_Q, RHO, ZETA]
+    if estimator == "mlp":
+        names += [H_SQ]
     if controller == "ppc":
         names += [Z, ABAR, ABAR_DOT, V]
     else:
