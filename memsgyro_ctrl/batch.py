@@ -217,7 +217,7 @@ def _row_from_result(res, t_from: float) -> dict:
     return row
 
 
-def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "continuous", controller: str = "ppc",
+def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled", controller: str = "ppc",
                    estimator: str = "mlp", quantizer: str | None = "log", *, record: str = "full",
                    t_from: float | None = None, stride: int = 1, divergence_bound: float = 1e9,
                    parallel: bool = True) -> BatchResult:

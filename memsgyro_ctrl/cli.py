@@ -140,8 +140,9 @@ def _add_simulate(sub) -> None:
     p.add_argument("--controller", default="ppc", choices=["ppc", "backstepping"])
     p.add_argument("--estimator", default="mlp", choices=["mlp", "rbf"])
     p.add_argument("--quantizer", default="log", choices=["log", "uniform", "none"])
-    p.add_argument("--max-wall-time", type=seconds, default=300.0,
-                   help="engine=control: give up after this many seconds of wall time (default 300; inf: never)")
+    p.add_argument("--max-wall-time", type=seconds, default=None,
+                   help="engine=control: give up after this many seconds of wall time (default 600, as "
+                        "mg.simulate; inf: never)")
     p.add_argument("--save", default=None, metavar="FILE.npz",
                    help="write the run as .npz to this path (atomically; the directory must exist)")
     p.add_argument("--force", action="store_true", help="replace an existing --save file")
@@ -177,7 +178,7 @@ def _run_simulate(args) -> int:
                     f"or record every k-th sample with --stride k (stride= of mg.simulate), e.g. --stride {stride}.")
     q = None if args.quantizer == "none" else args.quantizer
     extra = {"max_wall_time": args.max_wall_time} if args.engine == "control" else {}
-    mode = args.mode or ("continuous" if args.engine == "control" else "sampled")
+    mode = args.mode  # None: mg.simulate's default (sampled; continuous with engine=control)
     try:
         res = mg.simulate(cfg, T=args.T, dt=args.dt, engine=args.engine, mode=mode, controller=args.controller,
                           estimator=args.estimator, quantizer=q, stride=args.stride, **extra)

@@ -18,9 +18,16 @@ from .result import SimulationResult
 __all__ = ["ENGINES", "MODES", "SimulationResult", "simulate"]
 
 ENGINES = ("fast", "control")
-#: Wall-time budget of ``engine="control"`` when none is given, in seconds.
+#: Wall-time budget of ``engine="control"`` when none is given, in seconds (the API and the CLI).
 DEFAULT_MAX_WALL_TIME = 600.0
 MODES = ("continuous", "sampled")
+#: The mode when none is given: the paper's 10 kHz digital controller with the compiled engine;
+#: ``engine="control"`` integrates the continuous-time diagram, its only mode.
+DEFAULT_MODE = {"fast": "sampled", "control": "continuous"}
+#: ``scipy.integrate.solve_ivp``'s methods by name (a subclass of ``OdeSolver`` is accepted too).
+SOLVE_IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: A record (states and signals of every sample) above this many bytes is refused: pass stride=.
+RECORD_LIMIT_BYTES = 4 * 1024**3
 
 
 # ----------------------------------------------------------------------------- validation
@@ -130,6 +137,8 @@ def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_vi
         res.violation = {"t": t, "axis": int(axis), "zeta": float(value), "kind": "funnel", "where": str(where)}
         err = FunnelViolation(t, int(axis), float(value), bounds, partial=res, context=ctx)
     elif kind == "nonfinite":
+        if k > 0:  # the partial run ends at the last finite sample: no row of NaN or inf is returned
+            res = res.truncated(k - 1)
         res.violation = {"t": t, "axis": None, "zeta": None, "kind": "nonfinite", "where": str(where)}
         err = NonFiniteStateError(t, str(where), partial=res, context=ctx)
     else:
@@ -147,10 +156,11 @@ def make_result(cd: CompiledDiagram, t, X, Y, cfg, labels, engine, mode, dt) -> 
 
 
 # ----------------------------------------------------------------------------- simulate
-def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mode: str = "continuous",
+def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mode: str | None = None,
              controller="ppc", estimator="mlp", quantizer="log", *, on_violation: str = "raise",
              divergence_bound: float = 1e9, stride: int = 1, hold=None, x0=None, params: dict | None = None,
-             method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-10, max_step: float | None = None,
+             solve_ivp_method=None, solve_ivp_kwargs: dict | None = None, method=None, rtol: float | None = None,
+             atol: float | None = None, max_step: float | None = None,
              max_wall_time: float | None = None) -> SimulationResult:
     """Simulate the closed loop, or any diagram of kernel blocks.
 
@@ -168,9 +178,11 @@ def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mod
         ``"fast"``: the diagram compiled into one step (:func:`memsgyro_ctrl.compile`).
         ``"control"``: ``control.input_output_response`` on the same diagram (the reference path;
         it also runs blocks without kernels).
-    mode : {"continuous", "sampled"}
-        Fast engine only. ``"continuous"``: RK4 with step dt, every block at every stage;
-        ``"sampled"``: a digital controller holding the ``hold`` signals (Q(u)) over each sample.
+    mode : {"sampled", "continuous"}, optional
+        ``"sampled"`` (the default with the fast engine, the paper's 10 kHz digital controller): the
+        ``hold`` signals (Q(u)) are computed at each sample and held over it; ``"continuous"``: RK4
+        with step dt, every block at every stage (the only mode, and the default, of
+        ``engine="control"``).
     controller, estimator, quantizer
         The structure when ``system`` is a Config, as for :func:`build_closed_loop` (names or blocks).
     on_violation : {"raise", "stop"}
@@ -191,9 +203,13 @@ def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mod
         Parameter overrides by name, as python-control's ``params=``: they reach every block that has
         the parameter, through its record (so ``params={"level_ratio": 0.8}`` changes the law's
         divisor g with the quantizer, exactly as ``cfg.replace(level_ratio=0.8)`` does).
+    solve_ivp_method, solve_ivp_kwargs
+        ``engine="control"`` only, as for ``control.input_output_response``: the solver of
+        ``scipy.integrate.solve_ivp`` (default ``"RK45"``) and its keywords (default
+        ``rtol=1e-8, atol=1e-10, max_step=dt``).
     method, rtol, atol, max_step
-        ``engine="control"``: solver of ``scipy.integrate.solve_ivp`` and its tolerances;
-        ``max_step`` defaults to ``dt``.
+        Short aliases of ``solve_ivp_method`` and of the ``solve_ivp_kwargs`` of the same names.
+        Giving any solver setting with ``engine="fast"`` (whose fixed step has none) is an error.
     max_wall_time : float, optional
         ``engine="control"``: stop with a :class:`SimulationError` (saying how far the solver
         got) when the run takes longer than this many seconds of wall time. Default (None):
@@ -225,19 +241,29 @@ def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mod
         raise ValidationError("engine", engine, f"one of {list(ENGINES)}")
     if on_violation not in ("raise", "stop"):
         raise ValidationError("on_violation", on_violation, "'raise' or 'stop'")
+    if mode is None:
+        mode = DEFAULT_MODE[engine]
     named = (controller, estimator, quantizer) if isinstance(system, Config) else ("ppc", "mlp", "log")
     quantizer_, T, dt, n_steps, divergence_bound = check_run_arguments(mode, *named, T, dt, divergence_bound)
     if isinstance(system, Config):
         quantizer = quantizer_
     if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
         raise ValidationError("stride", stride, "a whole number >= 1")
+    solver = {"solve_ivp_method": solve_ivp_method, "solve_ivp_kwargs": solve_ivp_kwargs, "method": method,
+              "rtol": rtol, "atol": atol, "max_step": max_step}
     if engine == "fast":
+        for name, value in solver.items():
+            if value is not None:
+                raise ValidationError(name, value, "None with engine='fast' (its fixed step dt has no solver settings)",
+                                      hint="Solver settings are engine='control''s; the fast engine's accuracy is "
+                                           "set by dt.")
         if max_wall_time is not None:
             raise ValidationError("max_wall_time", max_wall_time, "None with engine='fast' (it always finishes)")
         cd, cfg, labels = _as_diagram(system, controller, estimator, quantizer, hold)
         if mode == "sampled" and not cd.hold:
             raise ValidationError("hold", hold, "the signals to hold over each sample in mode='sampled'",
                                   hint="This diagram has no u_q signal: pass hold=['name', ...].")
+        check_record_size(n_steps, stride, cd.nx + cd.ny, dt)
         return _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, divergence_bound, int(stride),
                               x0, params)
     if mode != "continuous":
@@ -248,10 +274,52 @@ def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mod
         raise ValidationError("hold", hold, "None with engine='control' (nothing is held in continuous time)")
     if max_wall_time is None:
         max_wall_time = DEFAULT_MAX_WALL_TIME
-    elif not (isinstance(max_wall_time, (int, float, np.floating, np.integer)) and max_wall_time > 0):
+    elif isinstance(max_wall_time, bool) or not (isinstance(max_wall_time, (int, float, np.floating, np.integer))
+                                                 and max_wall_time > 0):
         raise ValidationError("max_wall_time", max_wall_time, "a number of seconds > 0 (math.inf: no limit), or None")
+    method, kw = solver_settings(dt, **solver)
+    check_record_size(n_steps, 1, 0, dt)
     return _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_violation, divergence_bound,
-                             method, rtol, atol, max_step, params, max_wall_time, x0)
+                             method, kw, params, max_wall_time, x0)
+
+
+def solver_settings(dt, solve_ivp_method=None, solve_ivp_kwargs=None, method=None, rtol=None, atol=None,
+                    max_step=None):
+    """``(method, kwargs)`` of ``solve_ivp`` from python-control's names and their short aliases, validated."""
+    import inspect
+
+    from scipy.integrate import OdeSolver
+
+    if solve_ivp_method is not None and method is not None and solve_ivp_method != method:
+        raise ValidationError("method", method, f"left out, or equal to solve_ivp_method = {solve_ivp_method!r}")
+    m = solve_ivp_method if solve_ivp_method is not None else (method if method is not None else "RK45")
+    if not (m in SOLVE_IVP_METHODS or (inspect.isclass(m) and issubclass(m, OdeSolver))):
+        raise ValidationError("solve_ivp_method", m, f"one of {list(SOLVE_IVP_METHODS)} or an OdeSolver subclass")
+    if solve_ivp_kwargs is not None and not isinstance(solve_ivp_kwargs, dict):
+        raise ValidationError("solve_ivp_kwargs", solve_ivp_kwargs, "a dict of solve_ivp keywords, or None")
+    kw = {"rtol": 1e-8, "atol": 1e-10, "max_step": dt}
+    kw.update(solve_ivp_kwargs or {})
+    for name, value in (("rtol", rtol), ("atol", atol), ("max_step", max_step)):
+        if value is not None:
+            if solve_ivp_kwargs and name in solve_ivp_kwargs and solve_ivp_kwargs[name] != value:
+                raise ValidationError(name, value, f"left out, or equal to solve_ivp_kwargs['{name}']")
+            kw[name] = value
+    for name in ("rtol", "atol", "max_step"):
+        if name in kw:
+            _check_positive(name, kw[name])
+    return m, kw
+
+
+def check_record_size(n_steps: int, stride: int, width: int, dt: float) -> None:
+    """Refuse a run whose record would not fit in memory, naming its size and ``stride=``."""
+    m = n_steps // stride + 2
+    need = m * (max(width, 1) + 1) * 8
+    if need > RECORD_LIMIT_BYTES:
+        k = math.ceil(need / RECORD_LIMIT_BYTES * stride)
+        raise ValidationError(
+            "T", n_steps * dt, f"short enough for its record to fit in {RECORD_LIMIT_BYTES / 1024**3:.0f} GiB "
+            f"(this one: {m:,} samples of {width} values, {need / 1024**3:.1f} GiB)",
+            hint=f"Record every k-th sample with stride= (e.g. stride={k}), or shorten T.")
 
 
 def _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, bound, stride, x0, params):
@@ -297,8 +365,8 @@ def _config_with(cfg: Config, params: dict) -> Config:
     return cfg.replace(**params)
 
 
-def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_violation, bound, method, rtol, atol,
-                      max_step, params, max_wall_time=None, x0=None):
+def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_violation, bound, method, kw,
+                      params, max_wall_time=None, x0=None):
     if isinstance(system, Config):
         cfg = system
         sys = build_closed_loop(cfg, controller, estimator, quantizer)
@@ -318,9 +386,9 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
     else:
         xinit = _control_x0(sys, x0)
     t = np.arange(n_steps + 1) * dt
-    kw = {"rtol": rtol, "atol": atol, "max_step": dt if max_step is None else max_step}
     name = getattr(cfg, "name", None) or sys.name
-    ctx = f"(engine='control', solver {method}, rtol={rtol:g}, configuration '{name}')"
+    mname = getattr(method, "__name__", method)
+    ctx = f"(engine='control', solver {mname}, rtol={kw.get('rtol', math.nan):g}, configuration '{name}')"
     # python-control reports a NaN inside a block as "algebraic loop detected" (its fixed-point
     # iteration of the static signals cannot converge on NaN). Watch every right-hand side
     # evaluation so that the run stops with the time and the states instead.
@@ -369,9 +437,11 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
     c, e, q = labels
     res = SimulationResult(tt, X, Y, list(sys.state_labels), state_names, signal_names, cfg, c, e, q, "control",
                            "continuous", dt, None, {}, sys.name)
-    res.info.update({"wall_time_s": wall, "solver": method, "rtol": rtol, "atol": atol, "max_step": kw["max_step"],
+    res.info.update({"wall_time_s": wall, "solver": mname, "solve_ivp_kwargs": {k: v for k, v in kw.items()
+                                                                               if isinstance(v, (int, float))},
                      "divergence_bound": bound, "solver_message": str(getattr(resp, "message", "")),
-                     "discretisation": f"solve_ivp {method}, rtol={rtol:g}, atol={atol:g}, max_step={kw['max_step']:g}"})
+                     "discretisation": f"solve_ivp {mname}, " + ", ".join(f"{k}={v:g}" for k, v in kw.items()
+                                                                         if isinstance(v, (int, float)))})
     # first bad accepted sample, in time order: non-finite, diverged or outside an enforced limit
     bad_nf = ~np.all(np.isfinite(X), axis=1) | ~np.all(np.isfinite(Y), axis=1)
     bad_div = np.any(np.abs(np.where(np.isfinite(X), X, 0.0)) > bound, axis=1)

@@ -60,7 +60,7 @@ def test_open_loop_closed_by_unity_is_the_closed_loop(fl, paper):
 
 
 def test_operating_points_are_the_simulated_states(fl, paper):
-    res = mg.simulate(paper, T=1.0, dt=1e-4, quantizer=None)
+    res = mg.simulate(paper, T=1.0, dt=1e-4, mode="continuous", quantizer=None)
     sys = mg.build_closed_loop(paper, quantizer=None)
     k = round(0.6 / 1e-4)
     np.testing.assert_allclose(fl.states[0], state_vector(res, k, sys.state_labels), rtol=1e-12)

@@ -82,10 +82,10 @@ def test_a_user_state_block_runs_compiled_and_in_python_control():
 
     src = mg.kernel_block(step_out, inputs=[], outputs=["r"], name="src")
     sys = ct.interconnect([src, lp], inplist=[], outlist=["y"])
-    res = mg.simulate(sys, T=1.0, dt=1e-3)
+    res = mg.simulate(sys, T=1.0, dt=1e-3, mode="continuous")
     np.testing.assert_allclose(res.y, 1.0 - np.exp(-res.t / 0.25), atol=1e-12)
     # a parameter override reaches the kernel through the record
-    res2 = mg.simulate(sys, T=1.0, dt=1e-3, params={"tau": 0.5})
+    res2 = mg.simulate(sys, T=1.0, dt=1e-3, mode="continuous", params={"tau": 0.5})
     np.testing.assert_allclose(res2.y, 1.0 - np.exp(-res2.t / 0.5), atol=1e-12)
 
 

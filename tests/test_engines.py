@@ -25,7 +25,7 @@ def test_engines_agree_through_the_stiff_transient(paper):
     """The paper's loop with its initial transient (|u| ~ 1e4): adaptive solver vs RK4 at 1e-6."""
     T = 0.2
     rc = mg.simulate(paper, T=T, dt=1e-4, engine="control", quantizer=None, method="LSODA", rtol=1e-9, atol=1e-11)
-    rf = mg.simulate(paper, T=T, dt=1e-6, engine="fast", quantizer=None, stride=100)
+    rf = mg.simulate(paper, T=T, dt=1e-6, engine="fast", mode="continuous", quantizer=None, stride=100)
     assert np.allclose(rc.t, rf.t)
     assert np.abs(rc.e_p - rf.e_p).max() < 1e-6
     assert np.abs(rc.u - rf.u).max() < 1e-4 * np.abs(rf.u).max()
@@ -36,7 +36,8 @@ def test_engines_agree_with_rbf_and_backstepping(smooth):
     for controller, estimator in (("ppc", "rbf"), ("backstepping", "mlp")):
         rc = mg.simulate(smooth, T=T, engine="control", controller=controller, estimator=estimator, quantizer=None,
                          rtol=1e-10, atol=1e-12)
-        rf = mg.simulate(smooth, T=T, engine="fast", controller=controller, estimator=estimator, quantizer=None)
+        rf = mg.simulate(smooth, T=T, engine="fast", mode="continuous", controller=controller, estimator=estimator,
+                         quantizer=None)
         assert np.abs(rc.e_p - rf.e_p).max() < 1e-6, (controller, estimator)
         inner = "abar" if controller == "ppc" else "alpha"  # the law's input from the filter, or its own alpha
         a, b = rc.signal(inner), rf.signal(inner)
@@ -75,9 +76,9 @@ def test_fast_modes_converge_to_each_other(smooth):
 
 def test_rk4_converges_at_fourth_order(smooth):
     """Continuous mode, no quantizer, smooth start: error ratio ~16 per halving of dt."""
-    ref = mg.simulate(smooth, T=0.02, dt=2.5e-6, quantizer=None, stride=400)
+    ref = mg.simulate(smooth, T=0.02, dt=2.5e-6, mode="continuous", quantizer=None, stride=400)
     errs = []
     for dt, s in ((4e-5, 25), (2e-5, 50)):
-        r = mg.simulate(smooth, T=0.02, dt=dt, quantizer=None, stride=s)
+        r = mg.simulate(smooth, T=0.02, dt=dt, mode="continuous", quantizer=None, stride=s)
         errs.append(np.abs(r.x_v - ref.x_v).max())
     assert 8 < errs[0] / errs[1] < 24

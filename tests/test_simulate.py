@@ -169,3 +169,58 @@ def test_bad_calls_get_clear_errors(paper, kwargs, param):
 def test_simulate_needs_a_config():
     with pytest.raises(mg.ValidationError, match="system: must be a memsgyro_ctrl.Config .* or a diagram"):
         mg.simulate({"tau": 0.005})
+
+
+def test_a_stopped_nonfinite_run_has_no_row_of_nan(overflowing):
+    res = mg.simulate(overflowing, T=1.0, divergence_bound=1e308, on_violation="stop")
+    assert res.violation["kind"] == "nonfinite" and res.violation["t"] > res.t[-1]
+    assert np.all(np.isfinite(res.states)) and np.all(np.isfinite(res.outputs))
+
+
+def test_one_default_mode_the_digital_controller(paper):
+    """mode=None is 'sampled' with the fast engine (the paper's digital controller), 'continuous' with control."""
+    a = mg.simulate(paper, T=0.01)
+    b = mg.simulate(paper, T=0.01, mode="sampled")
+    assert a.mode == "sampled"
+    np.testing.assert_array_equal(a.states, b.states)
+    assert mg.simulate(paper.replace(x_p0=(0.0, 0.0), x_v0=(4.17, 0.0)), T=0.001, engine="control",
+                       quantizer=None).mode == "continuous"
+    import inspect
+
+    assert inspect.signature(mg.simulate_batch).parameters["mode"].default == "sampled"
+    assert inspect.signature(mg.monte_carlo).parameters["mode"].default == "sampled"
+    assert inspect.signature(mg.sweep).parameters["mode"].default == "sampled"
+
+
+@pytest.mark.parametrize("kwargs,param", [
+    ({"method": "BDF"}, "method"), ({"rtol": 1e-6}, "rtol"), ({"max_step": 1e-5}, "max_step"),
+    ({"solve_ivp_method": "LSODA"}, "solve_ivp_method"), ({"solve_ivp_kwargs": {"rtol": 1e-6}}, "solve_ivp_kwargs"),
+])
+def test_solver_settings_are_refused_by_the_fast_engine(paper, kwargs, param):
+    with pytest.raises(mg.ValidationError, match=f"{param}: must be None with engine='fast'"):
+        mg.simulate(paper, T=0.01, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs,param", [
+    ({"method": "XYZ"}, "solve_ivp_method"), ({"solve_ivp_method": "rk4"}, "solve_ivp_method"),
+    ({"rtol": -1.0}, "rtol"), ({"atol": 0.0}, "atol"), ({"solve_ivp_kwargs": {"max_step": -1}}, "max_step"),
+    ({"solve_ivp_kwargs": "tight"}, "solve_ivp_kwargs"), ({"method": "BDF", "solve_ivp_method": "LSODA"}, "method"),
+])
+def test_bad_solver_settings_are_refused_before_the_run(smooth, kwargs, param):
+    with pytest.raises(mg.ValidationError) as info:
+        mg.simulate(smooth, T=0.01, engine="control", quantizer=None, **kwargs)
+    assert info.value.parameter == param
+
+
+def test_python_controls_solver_names_equal_the_short_aliases(smooth):
+    a = mg.simulate(smooth, T=0.005, dt=1e-3, engine="control", quantizer=None, solve_ivp_method="LSODA",
+                    solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-11})
+    b = mg.simulate(smooth, T=0.005, dt=1e-3, engine="control", quantizer=None, method="LSODA", rtol=1e-9, atol=1e-11)
+    np.testing.assert_array_equal(a.states, b.states)
+    assert a.info["solver"] == "LSODA" and a.info["solve_ivp_kwargs"]["rtol"] == 1e-9
+
+
+def test_a_record_too_large_for_memory_is_refused_naming_stride(paper):
+    with pytest.raises(mg.ValidationError, match=r"stride=") as info:
+        mg.simulate(paper, T=1e5, dt=1e-4)
+    assert info.value.parameter == "T" and "GiB" in str(info.value)
