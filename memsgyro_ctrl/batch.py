@@ -35,6 +35,7 @@ from .simulate import (
     _raise_or_stop,
     check_run_arguments,
     describe_failure,
+    limits_by_name,
     make_result,
     record_steps,
     structure_diagram,
@@ -343,7 +344,8 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         res = make_result(cd, steps * dt, out_x[b, :rec].copy(), out_y[b, :rec].copy(), cfg, (c, e, q), "fast", mode,
                           dt)
         res.info.update({"wall_time_s": wall / B, "divergence_bound": divergence_bound, "discretisation": disc,
-                         "batch_index": b, "structure_key": cd.key})
+                         "batch_index": b, "structure_key": cd.key,
+                         "limits": limits_by_name(cd, (idx, lo[b], hi[b], on))})
         if status != 0:
             kind, where, axis, bounds = describe_failure(cd, status, int(out_info[b, 2]), out_info[b, 3],
                                                          (idx, lo[b], hi[b], on))

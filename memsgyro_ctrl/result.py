@@ -156,6 +156,9 @@ class SimulationResult:
     def __getattr__(self, name):
         if name.startswith("_") or name in {f for f in type(self).__dataclass_fields__}:
             raise AttributeError(name)
+        prop = getattr(type(self), name, None)
+        if isinstance(prop, property):  # a property that failed: say why, not "no signal"
+            prop.fget(self)
         try:
             return self.signal(name)
         except ValidationError:
@@ -185,11 +188,21 @@ class SimulationResult:
 
     @property
     def eps_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Funnel bounds ``(-eps_lo rho, eps_up rho)`` as two (n, 2) arrays."""
-        if self.config is None:
-            raise AttributeError("eps_bounds needs the run's Config (this run has none)")
-        f = self.config.funnel
-        return -np.asarray(f.eps_lo) * self.rho, np.asarray(f.eps_up) * self.rho
+        """Funnel bounds ``(-eps_lo rho, eps_up rho)`` as two (n, 2) arrays.
+
+        From the run's configuration, or else from the limits of its ``zeta`` signals (the PPC
+        block's funnel, recorded in ``info["limits"]``).
+        """
+        if self.config is not None:
+            f = self.config.funnel
+            return -np.asarray(f.eps_lo) * self.rho, np.asarray(f.eps_up) * self.rho
+        lim = self.info.get("limits", {})
+        if not all(f"zeta[{i}]" in lim for i in range(2)) or not self.has("rho"):
+            raise AttributeError("eps_bounds needs the run's Config or limits on zeta[0], zeta[1] and the signal rho "
+                                 "(this run has neither)")
+        lo = np.array([lim[f"zeta[{i}]"][0] for i in range(2)])
+        hi = np.array([lim[f"zeta[{i}]"][1] for i in range(2)])
+        return lo * self.rho, hi * self.rho
 
     def window(self, t_from: float = 0.0, t_to: float = math.inf) -> np.ndarray:
         """Boolean mask of the samples with ``t_from <= t <= t_to``."""

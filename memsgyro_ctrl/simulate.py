@@ -149,6 +149,12 @@ def _raise_or_stop(res: SimulationResult, kind: str, k: int, where, value, on_vi
     return res
 
 
+def limits_by_name(cd: CompiledDiagram, lim) -> dict:
+    """``{signal name: (lo, hi)}`` of the diagram's limited signals (the funnel on ``zeta``)."""
+    idx, lo, hi, _ = lim
+    return {cd.signal_names[int(k)]: (float(a), float(b)) for k, a, b in zip(idx, lo, hi)}
+
+
 def make_result(cd: CompiledDiagram, t, X, Y, cfg, labels, engine, mode, dt) -> SimulationResult:
     c, e, q = labels
     return SimulationResult(t, X, Y, cd.state_labels, cd.state_names, cd.signal_names, cfg, c, e, q, engine, mode,
@@ -344,7 +350,7 @@ def _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, bound, stri
     steps = record_steps(n_steps, stride, k_fail if status else None)
     res = make_result(cd, steps * dt, out_x[:rec].copy(), out_y[:rec].copy(), cfg, labels, "fast", mode, dt)
     res.info.update({"wall_time_s": wall, "divergence_bound": bound, "discretisation": _discretisation(mode, dt, cd.hold),
-                     "structure_key": cd.key})
+                     "structure_key": cd.key, "limits": limits_by_name(cd, lim)})
     if status != 0:
         kind, where, axis, bounds = describe_failure(cd, status, int(info[2]), info[3], lim)
         name = getattr(cfg, "name", None) or cd.system.name
@@ -446,6 +452,7 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
     bad_nf = ~np.all(np.isfinite(X), axis=1) | ~np.all(np.isfinite(Y), axis=1)
     bad_div = np.any(np.abs(np.where(np.isfinite(X), X, 0.0)) > bound, axis=1)
     lim = _control_limits(sys, cd, params)
+    res.info["limits"] = {signal_names[k]: (lo, hi) for (k, lo, hi) in lim}
     bad_f = np.zeros(tt.size, bool)
     for (k, lo, hi) in lim:
         bad_f |= ~((Y[:, k] > lo) & (Y[:, k] < hi))

@@ -104,3 +104,40 @@ def test_walkthrough_notebook_is_committed_with_its_outputs():
     assert [c.execution_count for c in code] == list(range(1, len(code) + 1))
     assert not [o for c in code for o in c.outputs if o.output_type == "error"]
     assert sum("image/png" in o.get("data", {}) for c in code for o in c.outputs) == 5
+
+
+def _run_notebook(name):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    nb = nbformat.read(EXAMPLES / name, as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+                                     resources={"metadata": {"path": str(EXAMPLES.parent)}})
+    os.environ.setdefault("PYTHONPATH", str(EXAMPLES.parent))
+    client.execute()
+    return nb
+
+
+@pytest.mark.slow
+def test_compose_your_own_notebook_executes():
+    nb = _run_notebook("compose_your_own.ipynb")
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    text = "".join(o.get("text", "") for c in code for o in c.outputs)
+    # the loop composed by hand is the toolbox's, number for number
+    assert float(re.search(r"largest \|e_p difference\| against mg.simulate\(cfg\): (\S+)", text).group(1)) == 0.0
+    assert "['gyro', 'ref', 'ppc', 'dsc', 'est', 'law', 'quant']" in text
+    assert "python-control evaluates it too: [ 0. -7.]" in text  # the dead band of 5 on (2, -7)
+    table = next(o["data"]["text/plain"] for c in code for o in c.outputs if "transmissions u_q[0]" in
+                 o.get("data", {}).get("text/plain", ""))
+    rows = {line.split("  ")[0].strip(): line for line in table.splitlines()}
+    assert "10000" in rows["no quantizer (MLP)"]  # Table 2, without the LQ
+    assert sum("image/png" in o.get("data", {}) for c in code for o in c.outputs) == 1
+
+
+def test_compose_your_own_notebook_is_committed_with_its_outputs():
+    nbformat = pytest.importorskip("nbformat")
+    nb = nbformat.read(EXAMPLES / "compose_your_own.ipynb", as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert [c.execution_count for c in code] == list(range(1, len(code) + 1))
+    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    assert sum("image/png" in o.get("data", {}) for c in code for o in c.outputs) == 1
