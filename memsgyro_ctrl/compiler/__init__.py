@@ -38,7 +38,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 2
+CODEGEN_VERSION = 3
 
 
 class UncompilableBlockError(ValidationError):

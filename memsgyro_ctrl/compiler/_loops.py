@@ -31,6 +31,21 @@ def advance(t, dt, x, P, uext, hold, hbuf, k1, k2, k3, k4, xs, Y, U):
 
 @numba.njit(**_JIT)
 def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
+    # a branch-free pass first (v * 0 is NaN exactly when v is NaN or inf), the detailed one only on need
+    acc = 0.0
+    big = False
+    for j in range(NX):
+        acc += x[j] * 0.0
+        big |= abs(x[j]) > bound
+    for j in range(NY):
+        acc += Y[j] * 0.0
+    if acc == 0.0 and not big:
+        for m in range(mon_idx.shape[0]):
+            if mon_on[m]:
+                v = Y[mon_idx[m]]
+                if not (v > mon_lo[m] and v < mon_hi[m]):
+                    return 1, m, v
+        return 0, 0, 0.0
     for j in range(NX):
         if not math.isfinite(x[j]):
             return 2, j, x[j]
