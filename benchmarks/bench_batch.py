@@ -1,4 +1,4 @@
-"""Batch throughput of the fast engine, and how time grows with T and B.
+"""Batch throughput of the compiled diagram, and how time grows with T and B.
 
 Run: ``python benchmarks/bench_batch.py``
 

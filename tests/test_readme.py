@@ -40,3 +40,20 @@ def test_readme_quickstart_is_the_ci_command():
     assert block[0] == "python -m pip install -e . && memsgyro reproduce --out results"
     assert block[1] == 'python -m pip install -e ".[test]" && python -m pytest'
     assert block[1] in (ROOT / ".ci" / "run").read_text()
+
+
+@pytest.mark.slow
+def test_readme_user_block_runs(tmp_path):
+    """The README's block of one's own, as a script: the dead band runs compiled in the paper's loop."""
+    text = (ROOT / "README.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, re.DOTALL)[1]
+    assert "mg.kernel_block" in code
+    script = tmp_path / "user_block.py"
+    script.write_text(code + '\nres.save("user_block.npz")\n')
+    subprocess.run([sys.executable, str(script)], cwd=tmp_path, check=True, capture_output=True, text=True,
+                   env={**os.environ, "MPLBACKEND": "Agg"})
+    res = mg.SimulationResult.load(tmp_path / "user_block.npz")
+    assert res.completed and res.mode == "sampled" and res.n == 10001
+    u, uq = res.u, res.u_q
+    small = np.abs(u) < 5.0
+    assert np.all(uq[small] == 0.0) and np.all(uq[~small] == u[~small])  # the dead band of 5, sample by sample
