@@ -188,7 +188,17 @@ def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 
     if not any(isinstance(b, KernelBlock) and b.init_kernel is not None for b in sys.syslist):
         return x
     sys._update_params(params or {})
-    ulist, _ = sys._compute_static_io(t0, x, np.zeros(sys.ninputs))
+    try:
+        ulist, _ = sys._compute_static_io(t0, x, np.zeros(sys.ninputs))
+    except RuntimeError as exc:  # python-control's words for a NaN among the block outputs
+        if "algebraic loop" not in str(exc):
+            raise
+        from .errors import NonFiniteStateError
+
+        raise NonFiniteStateError(float(t0), "a block output at the initial state",
+                                  context="(python-control's evaluation of the diagram, which reports a NaN as "
+                                          "'algebraic loop detected'; check the parameters, e.g. a tau or a gain "
+                                          "at the edge of floating point)") from None
     for bi, b in enumerate(sys.syslist):
         if isinstance(b, KernelBlock) and b.init_kernel is not None:
             u = np.ascontiguousarray(ulist[sys.input_offset[bi]:sys.input_offset[bi] + b.ninputs])

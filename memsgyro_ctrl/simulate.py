@@ -407,8 +407,8 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
             raise SimulationError(
                 f"engine='control' stopped after max_wall_time = {max_wall_time:g} s of wall time, with the solver "
                 f"at t = {tk:.6g} s of T = {T_end:g} s {ctx}. The loop is stiff in its transient and, with a "
-                "quantizer, switches faster than an adaptive step can follow: try method='LSODA', quantizer=None, "
-                "a smooth start, or engine='fast'.", float(tk))
+                "quantizer, switches faster than an adaptive step can follow: try solve_ivp_method='LSODA', "
+                "quantizer=None, a smooth start, or engine='fast'.", float(tk))
         try:
             dx = rhs(tk, xk, uk)
         except RuntimeError as exc:
@@ -477,7 +477,7 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
     if tt.size < n_steps + 1:
         msg = (f"the solver stopped at t = {tt[-1]:.6g} s before T = {n_steps * dt:g} s: "
                f"{res.info['solver_message']} {ctx}. The loop is stiff in its transient (see docs/theory.md); "
-               "try method='LSODA' or 'Radau', or the fast engine.")
+               "try solve_ivp_method='LSODA' or 'Radau', or the fast engine.")
         raise SimulationError(msg, float(tt[-1]), partial=res)
     return res
 

@@ -224,3 +224,9 @@ def test_a_record_too_large_for_memory_is_refused_naming_stride(paper):
     with pytest.raises(mg.ValidationError, match=r"stride=") as info:
         mg.simulate(paper, T=1e5, dt=1e-4)
     assert info.value.parameter == "T" and "GiB" in str(info.value)
+
+
+def test_a_nan_at_the_initial_state_is_not_called_an_algebraic_loop(smooth):
+    with pytest.raises(mg.NonFiniteStateError, match="initial state") as info:
+        mg.simulate(smooth.replace(tau=1e-300), T=0.01, engine="control", quantizer=None)
+    assert "algebraic loop detected'" in str(info.value) and info.value.t == 0.0
