@@ -11,6 +11,7 @@ import memsgyro_ctrl as mg
 from memsgyro_ctrl import blocks
 from memsgyro_ctrl.analysis import frozen_linearization, frozen_scan, open_at_plant_input, state_vector
 from memsgyro_ctrl.analysis.scan import SCAN_COLUMNS, _intervals, _phase_margins
+from memsgyro_ctrl.signals import vec
 
 matplotlib.use("Agg")
 
@@ -187,3 +188,24 @@ def test_state_names_not_block_names(orbit):
     assert a[0] == orbit.x_p[10, 1] and a[1] == orbit.est_state[10, 0, 0]
     with pytest.raises(mg.ValidationError, match="state_labels"):
         state_vector(orbit, 10, ["gyro_q[0]"])
+
+
+def test_a_diagram_is_scanned_along_its_own_compiled_orbit(paper):
+    """No orbit given: the diagram (here with a user's quantizer-free pass-through block) is simulated compiled."""
+    import numba
+
+    @numba.njit
+    def passthrough(t, x, u, p, y):
+        y[0] = u[0]
+        y[1] = u[1]
+
+    q = mg.kernel_block(passthrough, inputs=vec("u"), outputs=vec("u_q"), name="quant")
+    sys = mg.build_closed_loop(paper, quantizer=q)
+    eta = 0.1 / 1.9  # the sector of the LQ the Config scan uses; a pass-through block has none of its own
+    sc = frozen_scan(sys, t_from=0.6, t_to=0.61, n=3, dt=1e-4, eta=eta)
+    res = mg.simulate(sys, T=0.61, dt=1e-4, mode="continuous")
+    ref = frozen_scan(sys, t_from=0.6, t_to=0.61, n=3, orbit=res, eta=eta)
+    np.testing.assert_allclose(sc.table["max_re_pole"], ref.table["max_re_pole"], rtol=1e-12)
+    # the same loop as the toolbox's own without a quantizer
+    cfg_scan = frozen_scan(paper, t_from=0.6, t_to=0.61, n=3, dt=1e-4)
+    np.testing.assert_allclose(sc.table["max_re_pole"], cfg_scan.table["max_re_pole"], rtol=1e-9)

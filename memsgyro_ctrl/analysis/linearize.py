@@ -428,8 +428,10 @@ def _orbit_at(system, cl, times, orbit, controller, estimator, dt):
         raise ValidationError("times", times, "a non-empty 1-D array of finite times >= 0")
     if orbit is None:
         if not isinstance(system, Config):
-            raise ValidationError("orbit", None, "the orbit of the diagram (a SimulationResult or (t, X) arrays)",
-                                  hint="A diagram is linearised along a given orbit: simulate it and pass orbit=.")
+            orbit = _diagram_orbit(system, times, dt)
+            tt = np.asarray(orbit.t)
+            idx = np.clip(np.rint(times / dt).astype(int), 0, tt.size - 1)
+            return tt[idx], np.array([state_vector(orbit, k, cl.state_labels) for k in idx])
         t, X, _res = orbit_states(system, times, cl.state_labels, controller, estimator, None, dt)
         return t, X
     if hasattr(orbit, "x_p") and hasattr(orbit, "t"):  # a SimulationResult: map only the samples used
@@ -443,6 +445,19 @@ def _orbit_at(system, cl, times, orbit, controller, estimator, dt):
     idx = np.clip(np.searchsorted(tt, times), 1, tt.size - 1)
     idx = np.where(np.abs(tt[idx - 1] - times) <= np.abs(tt[idx] - times), idx - 1, idx)
     return tt[idx], XX[idx]
+
+
+def _diagram_orbit(system, times, dt):
+    """The orbit of a diagram, simulated compiled as it is (``mode="continuous"``, RK4 at ``dt``)."""
+    from ..compiler import UncompilableBlockError
+    from ..simulate import simulate
+
+    n = max(1, math.ceil(float(np.max(times)) / dt - 1e-9))
+    try:
+        return simulate(system, T=n * dt, dt=dt, mode="continuous")
+    except UncompilableBlockError as exc:
+        raise ValidationError("orbit", None, "the orbit of the diagram (a SimulationResult or (t, X) arrays)",
+                              hint=f"{exc} Simulate it with engine='control' and pass orbit=.") from None
 
 
 def _uq_operating_point(cl, t, x):
