@@ -23,6 +23,7 @@ from .errors import (
     SimulationError,
     ValidationError,
 )
+from .kernel_block import KernelBlock, kernel_block
 from .params import (
     Config,
     DisturbanceParams,
@@ -36,7 +37,6 @@ from .params import (
     ReferenceParams,
     nondimensionalize,
 )
-from .kernel_block import KernelBlock, kernel_block
 from .result import SimulationResult
 from .simulate import simulate
 from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep

@@ -29,9 +29,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import metrics as _metrics
+from .closed_loop import structure_label
 from .errors import ValidationError
 from .params import Config
 from .simulate import (
+    _discretisation,
     _raise_or_stop,
     check_run_arguments,
     describe_failure,
@@ -39,9 +41,7 @@ from .simulate import (
     make_result,
     record_steps,
     structure_diagram,
-    _discretisation,
 )
-from .closed_loop import structure_label
 
 __all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_row", "simulate_batch"]
 
@@ -162,7 +162,7 @@ def metrics_row(out: np.ndarray, dt: float, cd, lim, sizes) -> dict:
     failed = status != 0
     axis, where = -1, ""
     if failed:
-        kind, where, ax, _ = describe_failure(cd, status, int(out[2]), out[3], lim)
+        _, where, ax, _ = describe_failure(cd, status, int(out[2]), out[3], lim)
         axis = ax if ax is not None else -1
 
     def pair(vals, n):

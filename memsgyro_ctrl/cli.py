@@ -36,7 +36,7 @@ _VALUES_PER_SAMPLE = 2 * (18 * 2 + 6)
 class Parser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line: ``memsgyro CMD: error: ...``."""
 
-    def error(self, message):  # noqa: D102 - argparse's hook
+    def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}. See '{self.prog} --help'.\n")
 
 

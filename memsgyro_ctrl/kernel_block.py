@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import inspect
-import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
 

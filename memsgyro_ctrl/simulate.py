@@ -10,7 +10,8 @@ import control as ct
 import numpy as np
 
 from .closed_loop import _check_structure, build_closed_loop, initial_state, structure_label
-from .compiler import CompiledDiagram, compile as compile_diagram
+from .compiler import CompiledDiagram
+from .compiler import compile as compile_diagram
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
 from .params import Config
 from .result import SimulationResult

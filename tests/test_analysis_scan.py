@@ -83,7 +83,7 @@ def test_phase_margins_against_control_stability_margins():
 def test_scan_plots(scan, tmp_path):
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots()
+    _, ax = plt.subplots()
     assert scan.plot("max_re_pole", ax=ax) is ax
     assert "[1/s]" in ax.get_ylabel() and "[s]" in ax.get_xlabel()
     labels = ax.get_legend_handles_labels()[1]
@@ -104,8 +104,10 @@ def test_scan_validation(paper, orbit):
     with pytest.raises(mg.ValidationError, match="system"):
         frozen_scan("paper")
     sys = mg.build_closed_loop(paper, quantizer=None)
-    with pytest.raises(mg.ValidationError, match="orbit"):
-        frozen_scan(sys, t_from=0.6, t_to=0.61, n=3)
+    # a diagram of plain python-control blocks cannot be simulated compiled: its orbit must be given
+    plain = ct.nlsys(None, lambda t, x, u, p: np.asarray(u)[:2], inputs=vec("u"), outputs=vec("u_q"), name="myq")
+    with pytest.raises(mg.ValidationError, match="orbit.*engine='control'"):
+        frozen_scan(mg.build_closed_loop(paper, quantizer=plain), t_from=0.6, t_to=0.61, n=3, eta=0.05)
     with pytest.raises(mg.ValidationError, match="eta"):  # the pass-through quantizer carries no sector
         frozen_scan(sys, t_from=0.6, t_to=0.61, n=3, orbit=orbit)
 

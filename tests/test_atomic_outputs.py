@@ -11,6 +11,7 @@ refused with a message naming the first.
 import csv
 import json
 import os
+import pathlib
 import shutil
 import signal
 import subprocess
@@ -93,7 +94,7 @@ def runs():
 def test_a_failed_save_leaves_the_old_file(runs, tmp_path, monkeypatch, where):
     old, new = runs
     path = old.save(tmp_path / "r.npz")
-    before = open(path, "rb").read()
+    before = pathlib.Path(path).read_bytes()
     if where == "replace":
         _fail_at(monkeypatch, 0)
     elif where == "fsync":
@@ -109,7 +110,7 @@ def test_a_failed_save_leaves_the_old_file(runs, tmp_path, monkeypatch, where):
     with pytest.raises(Injected):
         new.save(path, overwrite=True)
     monkeypatch.undo()
-    assert open(path, "rb").read() == before
+    assert pathlib.Path(path).read_bytes() == before
     assert mg.SimulationResult.load(path).n == old.n
     assert os.listdir(tmp_path) == ["r.npz"]  # no temporary file left
 
@@ -412,7 +413,7 @@ def test_sweep_fails_at_every_rename_and_resumes_to_the_same_table(reference, tm
 
 def _has_meta_for(path):
     try:
-        meta = json.loads(open(str(path) + ".meta.json").read())
+        meta = json.loads(pathlib.Path(str(path) + ".meta.json").read_text())
     except FileNotFoundError:
         return True  # a header without rows and settings: resume starts it afresh
     return meta["names"] == list(GRID) and meta["points"] == [
@@ -574,7 +575,7 @@ def test_a_killed_holder_releases_its_lock(tmp_path, capsys):
     out = tmp_path / "sw"
     argv = ["sweep", "--out", str(out), "--T", str(T), "--t-from", str(T_FROM), "--grid", "level_ratio=0.8,0.9",
             "--chunk-size", "1", "--no-progress"]
-    proc, go = _start_holder(tmp_path, argv)
+    proc, _ = _start_holder(tmp_path, argv)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert main([*argv, "--resume"]) == 0  # the operating system released the lock

@@ -331,7 +331,8 @@ def test_the_installed_entry_point_prints_no_traceback(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (os.getcwd(), os.environ.get("PYTHONPATH")) if p))
     for argv in (["simulate", "--T", "1e9"], ["sweep", "--out", str(tmp_path / "x" / "y"), "--grid", "tau=0.01",
                                                "--grid", "tau=0.02"]):
-        r = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", *argv], capture_output=True, text=True, env=env)
+        r = subprocess.run([sys.executable, "-m", "memsgyro_ctrl", *argv], check=False, capture_output=True, text=True,
+                           env=env)
         assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 

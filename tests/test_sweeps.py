@@ -4,6 +4,7 @@ import csv
 import doctest
 import json
 import os
+import pathlib
 import shutil
 import signal
 import sys
@@ -295,10 +296,10 @@ def test_resuming_a_file_with_the_old_one_based_columns_is_refused(paper, refere
     meta["format"] = "memsgyro_ctrl.sweep/1"
     with open(path + ".meta.json", "w") as f:
         json.dump(meta, f)
-    before = open(path).read()
+    before = pathlib.Path(path).read_text()
     with pytest.raises(mg.ValidationError, match="1-based.*steady_std\\[0\\].*overwrite=True"):
         mg.sweep(paper, GRID, path, T=T, t_from=T_FROM, progress=False, resume=True)
-    assert open(path).read() == before
+    assert pathlib.Path(path).read_text() == before
     # the command line says it in one line, exit status 2
     out = tmp_path / "cli"
     out.mkdir()

@@ -15,7 +15,6 @@
 """
 
 from . import report
-from .scan import SCAN_COLUMNS, FrozenScan, frozen_scan
 from .describing import LogQuantizerNonlinearity, describing_function_numeric, limit_cycles, sector
 from .floquet import (
     FloquetResult,
@@ -37,14 +36,15 @@ from .linearize import (
     default_window,
     frozen_linearization,
     linearize_open,
-    open_at_plant_input,
     loop_at_a_time,
     loop_margins,
+    open_at_plant_input,
     orbit_states,
     state_vector,
 )
 from .norms import disk_margin_mimo, disk_margin_siso, linf_norm, mu_diag2
 from .plant import Resonances, coriolis_coupling, plant_ss, plant_tf, resonances
+from .scan import SCAN_COLUMNS, FrozenScan, frozen_scan
 
 __all__ = [
     "DEFAULT_OMEGA",
@@ -66,9 +66,9 @@ __all__ = [
     "floquet",
     "frozen_linearization",
     "frozen_scan",
+    "limit_cycles",
     "linearize_open",
     "linf_norm",
-    "limit_cycles",
     "loop_at_a_time",
     "loop_margins",
     "monodromy",

@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from .. import blocks
 from ..blocks._common import check_choice
 from ..closed_loop import CONTROLLERS, ESTIMATORS, build_closed_loop
 from ..errors import ValidationError
@@ -43,9 +42,9 @@ __all__ = [
     "default_window",
     "frozen_linearization",
     "linearize_open",
-    "open_at_plant_input",
     "loop_at_a_time",
     "loop_margins",
+    "open_at_plant_input",
     "orbit_states",
     "state_vector",
 ]

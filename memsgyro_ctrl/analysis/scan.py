@@ -33,7 +33,7 @@ from .linearize import (
 )
 from .norms import _dm_from_alpha, _freq_response, linf_norm, mu_peak
 
-__all__ = ["FrozenScan", "frozen_scan", "SCAN_COLUMNS"]
+__all__ = ["SCAN_COLUMNS", "FrozenScan", "frozen_scan"]
 
 #: The columns of :attr:`FrozenScan.table`, with their units.
 SCAN_COLUMNS = {

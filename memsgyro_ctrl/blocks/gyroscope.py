@@ -7,7 +7,8 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.plant import disturbance as _xi, lumped_disturbance, velocity_rate
+from ..kernels.plant import disturbance as _xi
+from ..kernels.plant import lumped_disturbance, velocity_rate
 from ..signals import U_Q, X_P, X_V, XI, F, vec
 from ._common import check_choice, toolbox_block
 

@@ -6,7 +6,8 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.funnel import performance, ppc as _ppc
+from ..kernels.funnel import performance
+from ..kernels.funnel import ppc as _ppc
 from ..signals import ALPHA, E_P, RHO, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
 from ._common import toolbox_block
 

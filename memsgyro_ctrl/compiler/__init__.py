@@ -62,8 +62,8 @@ def cache_dir() -> str:
     path = os.path.join(base, f"compiled-v{CODEGEN_VERSION}")
     try:
         os.makedirs(path, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=path, prefix=".probe-", delete=True)
-        probe.close()
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".probe-", delete=True):
+            pass
         return path
     except OSError:
         path = os.path.join(tempfile.gettempdir(), f"memsgyro_ctrl-compiled-v{CODEGEN_VERSION}-{os.getuid()}")
@@ -108,7 +108,7 @@ def check_shared_params(system, blocks) -> None:
                     f"block '{b.name}'.params['{name}']", value,
                     f"the same value as block '{other}' has for '{name}' ({seen[name][1]!r}), or another name",
                     hint="python-control passes a diagram's parameters to every block, so two blocks cannot "
-                         f"have different values under one name: rename the parameter of your block.")
+                         "have different values under one name: rename the parameter of your block.")
             seen.setdefault(name, (b.name, value))
 
 
@@ -500,7 +500,7 @@ _COMPILED: dict[str, CompiledDiagram] = {}
 _LOCK = threading.Lock()
 
 
-def compile(system, *, hold=None) -> CompiledDiagram:  # noqa: A001 - the toolbox's verb
+def compile(system, *, hold=None) -> CompiledDiagram:
     """Compile a diagram of kernel blocks into one fused step.
 
     Parameters

@@ -18,7 +18,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 
 import numpy as np
 
@@ -221,7 +220,7 @@ def _run_sweep(args) -> int:
             with open(path + ".meta.json", encoding="utf-8") as f:
                 grid = json.load(f)["points"]
         except FileNotFoundError:
-            raise ValidationError("--resume", True, f"used on a DIR holding a sweep",
+            raise ValidationError("--resume", True, "used on a DIR holding a sweep",
                                   hint=f"{path}.meta.json does not exist (nothing to resume).") from None
         except (OSError, ValueError, KeyError, TypeError):
             raise ValidationError("--resume", True, "given the --grid options of the sweep",
@@ -249,9 +248,9 @@ def _run_sweep(args) -> int:
             png = os.path.join(args.out, "pareto.png")
             res.plot_pareto(png)
             md = os.path.join(args.out, "pareto.md")
-            text = [f"# Sweep over {', '.join(names)}\n\n{len(res.table)} points, {args.T:g} s at dt = {args.dt:g} "
-                    f"({args.mode} mode), preset '{args.preset}'. "
-                    f"{int((res.table['status'] == 'ok').sum())} stayed inside the funnel.\n\n"]
+            text = [(f"# Sweep over {', '.join(names)}\n\n{len(res.table)} points, {args.T:g} s at dt = {args.dt:g} "
+                     f"({args.mode} mode), preset '{args.preset}'. "
+                     f"{int((res.table['status'] == 'ok').sum())} stayed inside the funnel.\n\n")]
             for axis in (0, 1):
                 front = res.pareto(axis)
                 text.append(f"## Pareto front, axis {axis} ({'drive' if axis == 0 else 'sense'}): fewest "
