@@ -488,21 +488,11 @@ def _initial_with_params(sys, cfg, params):
 
 
 def _control_x0(sys, x0):
-    if isinstance(x0, dict):
-        x = initial_state(None, sys)
-        names = [s for b in sys.syslist for s in b.state_labels]
-        for n, v in x0.items():
-            if n in sys.state_labels:
-                x[sys.state_labels.index(n)] = float(v)
-            elif names.count(n) == 1:
-                x[names.index(n)] = float(v)
-            else:
-                raise ValidationError("x0", n, f"a state name of the diagram {names}")
-        return x
-    x = np.asarray(x0, dtype=float).reshape(-1)
-    if x.size != sys.nstates:
-        raise ValidationError("x0", f"array of {x.size}", f"{sys.nstates} numbers in the order of state_labels")
-    return x
+    from .compiler import state_vector_of
+
+    names = [s for b in sys.syslist for s in b.state_labels]
+    base = initial_state(None, sys) if isinstance(x0, dict) else None
+    return state_vector_of(x0, base, list(sys.state_labels), names)
 
 
 def _signals_along(sys, cd, t, X, params, cfg):

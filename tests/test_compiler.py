@@ -236,6 +236,10 @@ def test_x0_by_state_name_and_compiled_initial_state_equals_python_controls(pape
     np.testing.assert_array_equal(cd.x0(cd.pack(), cfg=paper), mg.initial_state(paper, sys))
     res = mg.simulate(sys, T=0.001, dt=1e-4, x0={"x_p[0]": -0.5, "W[1]": 2.0})
     assert res.states[0, 0] == -0.5 and res.signal("W[1]")[0] == 2.0
+    rc = mg.simulate(sys, T=0.001, dt=1e-4, engine="control", x0={"x_p[0]": -0.5, "W[1]": 2.0})
+    np.testing.assert_array_equal(rc.states[0], res.states[0])  # the same initial state in both worlds
+    with pytest.raises(mg.ValidationError, match="x0"):
+        mg.simulate(sys, T=0.001, x0={"no_state[0]": 1.0})
 
 
 def test_result_signals_by_name(paper):

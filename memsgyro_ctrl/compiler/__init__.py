@@ -479,19 +479,26 @@ class CompiledDiagram:
 
 
 def _state_vector(cd: CompiledDiagram, x0) -> np.ndarray:
+    base = np.concatenate([b.x0_default for b in cd.blocks]) if cd.blocks else np.zeros(0)
+    return state_vector_of(x0, base, cd.state_labels, cd.state_names)
+
+
+def state_vector_of(x0, base, state_labels, state_names) -> np.ndarray:
+    """An initial state from ``x0``: an array in the order of ``state_labels``, or a dict by state
+    label or by a block's own state name (unique in the diagram) updating ``base``."""
     if isinstance(x0, dict):
-        x = np.concatenate([b.x0_default for b in cd.blocks]) if cd.blocks else np.zeros(0)
+        x = np.array(base, dtype=float)
         for name, v in x0.items():
-            if name in cd.state_labels:
-                x[cd.state_labels.index(name)] = float(v)
-            elif cd.state_names.count(name) == 1:
-                x[cd.state_names.index(name)] = float(v)
+            if name in state_labels:
+                x[list(state_labels).index(name)] = float(v)
+            elif list(state_names).count(name) == 1:
+                x[list(state_names).index(name)] = float(v)
             else:
-                raise ValidationError("x0", name, f"a state name of the diagram {cd.state_names}")
+                raise ValidationError("x0", name, f"a state name of the diagram {list(state_names)}")
         return x
     x = np.asarray(x0, dtype=float).reshape(-1)
-    if x.size != cd.nx:
-        raise ValidationError("x0", f"array of {x.size}", f"{cd.nx} numbers in the order of state_labels")
+    if x.size != len(state_labels):
+        raise ValidationError("x0", f"array of {x.size}", f"{len(state_labels)} numbers in the order of state_labels")
     return x
 
 
