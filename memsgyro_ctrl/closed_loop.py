@@ -169,14 +169,16 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     return ct.interconnect(syslist, inplist=[], outlist=outs, outputs=outs, name=sysname)
 
 
-def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 0.0, params: dict | None = None) -> np.ndarray:
+def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 0.0, params: dict | None = None,
+                  x0: dict | None = None) -> np.ndarray:
     """Initial state vector of ``sys`` in its own state order, from its blocks.
 
     Each block's ``x0`` (of ``cfg`` for the toolbox's blocks when ``cfg`` is given: ``x_p(0),
     x_v(0)`` from the plant parameters, weights zero), then each block's ``init`` kernel at ``t0``
     (``abar(0) = alpha(0)``, (27)) with the diagram's parameters updated by ``params``. Blocks
-    without kernels start at zero. States are found by the blocks, never by their names, so renaming
-    a block changes nothing.
+    without kernels start at zero. ``x0`` (a dict by state label or state name) sets states first;
+    the ``init`` kernels then see them, and a state ``x0`` names is kept as given. States are found
+    by the blocks, never by their names, so renaming a block changes nothing.
     """
     parts = []
     for b in sys.syslist:
@@ -185,6 +187,16 @@ def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 
         else:
             parts.append(np.zeros(b.nstates))
     x = np.concatenate(parts) if parts else np.zeros(0)
+    given = None
+    if x0:
+        from .compiler import state_vector_of
+
+        names = [s for b in sys.syslist for s in b.state_labels]
+        x = state_vector_of(x0, x, list(sys.state_labels), names)
+        given = x.copy()
+        keep = np.zeros(x.size, bool)
+        for n in x0:
+            keep[list(sys.state_labels).index(n) if n in sys.state_labels else names.index(n)] = True
     if not any(isinstance(b, KernelBlock) and b.init_kernel is not None for b in sys.syslist):
         return x
     sys._update_params(params or {})
@@ -205,4 +217,6 @@ def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 
             xs = np.ascontiguousarray(x[sys.state_offset[bi]:sys.state_offset[bi] + b.nstates]).copy()
             b.init_kernel(float(t0), u, b.record.pack(b._current_params), xs)
             x[sys.state_offset[bi]:sys.state_offset[bi] + b.nstates] = xs
+    if given is not None:
+        x[keep] = given[keep]
     return x

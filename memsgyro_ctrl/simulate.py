@@ -490,9 +490,10 @@ def _initial_with_params(sys, cfg, params):
 def _control_x0(sys, x0):
     from .compiler import state_vector_of
 
+    if isinstance(x0, dict):  # the blocks' own x0 and init kernels, with the named states as given
+        return initial_state(None, sys, x0=x0)
     names = [s for b in sys.syslist for s in b.state_labels]
-    base = initial_state(None, sys) if isinstance(x0, dict) else None
-    return state_vector_of(x0, base, list(sys.state_labels), names)
+    return state_vector_of(x0, None, list(sys.state_labels), names)
 
 
 def _signals_along(sys, cd, t, X, params, cfg):

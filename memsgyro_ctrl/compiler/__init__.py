@@ -440,20 +440,27 @@ class CompiledDiagram:
 
     def x0(self, P: np.ndarray | None = None, t0: float = 0.0, cfg=None, x0=None) -> np.ndarray:
         """The initial state: each block's ``x0`` (of ``cfg`` for the toolbox's blocks when given),
-        then the blocks' ``init`` kernels (``abar(0) = alpha(0)``) at ``t0``."""
+        then the blocks' ``init`` kernels (``abar(0) = alpha(0)``) at ``t0``.
+
+        ``x0`` a dict (by state label or state name) sets those states first, the init kernels see
+        them and they are kept as given; ``x0`` an array is the whole state, used as given.
+        """
         P = self.pack() if P is None else P
-        if x0 is None:
-            parts = []
-            for b in self.blocks:
-                if cfg is not None and getattr(b, "x0_of", None) is not None:
-                    parts.append(b.x0_of(cfg))
-                else:
-                    parts.append(b.x0_default)
-            x = np.concatenate(parts) if parts else np.zeros(0)
-        else:
-            x = _state_vector(self, x0)
-        x = np.ascontiguousarray(x, dtype=float).copy()
+        parts = []
+        for b in self.blocks:
+            if cfg is not None and getattr(b, "x0_of", None) is not None:
+                parts.append(b.x0_of(cfg))
+            else:
+                parts.append(b.x0_default)
+        base = np.concatenate(parts) if parts else np.zeros(0)
+        if x0 is not None and not isinstance(x0, dict):  # a whole state, used as given
+            return np.ascontiguousarray(state_vector_of(x0, base, self.state_labels, self.state_names)).copy()
+        x = np.ascontiguousarray(state_vector_of(x0 or {}, base, self.state_labels, self.state_names)).copy()
+        given = x.copy()
         self.module.initialize(float(t0), x, P, np.zeros(max(self.ninputs, 0)))
+        for n in x0 or {}:  # a state named in x0 is kept as given; the init kernels saw it
+            k = self.state_labels.index(n) if n in self.state_labels else self.state_names.index(n)
+            x[k] = given[k]
         return x
 
     # -- evaluation ------------------------------------------------------------------------
@@ -476,11 +483,6 @@ class CompiledDiagram:
     def signal_index(self, names) -> list[int]:
         """Indices of signals in the engine's signal vector."""
         return _resolve_signals(self.system, self.blocks, names, "signal")
-
-
-def _state_vector(cd: CompiledDiagram, x0) -> np.ndarray:
-    base = np.concatenate([b.x0_default for b in cd.blocks]) if cd.blocks else np.zeros(0)
-    return state_vector_of(x0, base, cd.state_labels, cd.state_names)
 
 
 def state_vector_of(x0, base, state_labels, state_names) -> np.ndarray:
