@@ -239,8 +239,9 @@ def test_x0_by_state_name_and_compiled_initial_state_equals_python_controls(pape
     rc = mg.simulate(sys, T=0.001, dt=1e-4, engine="control", x0={"x_p[0]": -0.5, "W[1]": 2.0})
     np.testing.assert_array_equal(rc.states[0], res.states[0])  # the same initial state in both worlds
     np.testing.assert_array_equal(res.abar[0], res.alpha[0])  # (27) at the state given: abar(0) = alpha(0)
-    whole = mg.simulate(sys, T=0.001, dt=1e-4, x0=np.arange(8.0))
-    np.testing.assert_array_equal(whole.states[0], np.arange(8.0))  # a whole state is used as given
+    x = res.states[0] + np.array([0, 0, 0, 0, 1.0, -1.0, 0.5, 0])
+    whole = mg.simulate(sys, T=0.001, dt=1e-4, x0=x)
+    np.testing.assert_array_equal(whole.states[0], x)  # a whole state is used as given, abar included
     with pytest.raises(mg.ValidationError, match="x0"):
         mg.simulate(sys, T=0.001, x0={"no_state[0]": 1.0})
 
