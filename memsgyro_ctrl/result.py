@@ -226,10 +226,39 @@ class SimulationResult:
                 f"t=[{self.t[0]:.4g}, {self.t[-1]:.4g}], {state})")
 
     # -- conversions -----------------------------------------------------------------
-    def to_timeresponse(self) -> ct.TimeResponseData:
-        """The run as python-control ``TimeResponseData``: every signal an output, every state a state."""
-        return ct.TimeResponseData(self.t, self.outputs.T, self.states.T, None, output_labels=list(self.output_labels),
-                                   state_labels=list(self.state_labels), title=repr(self),
+    def to_timeresponse(self, signals=None) -> ct.TimeResponseData:
+        """The run as python-control ``TimeResponseData``: the signals as outputs, every state a state.
+
+        Parameters
+        ----------
+        signals : list of str, optional
+            The outputs to keep, by name or family (``["e_p", "u_q[1]"]``); default every signal.
+            ``res.to_timeresponse(["e_p", "u_q"]).plot()`` draws those four outputs with
+            python-control's own plot.
+
+        Examples
+        --------
+        >>> import memsgyro_ctrl as mg
+        >>> tr = mg.simulate(mg.presets.paper(), T=0.01).to_timeresponse(["e_p", "u_q"])
+        >>> tr.output_labels, tr.nstates
+        (['e_p[0]', 'e_p[1]', 'u_q[0]', 'u_q[1]'], 8)
+        """
+        if signals is None:
+            names = list(self.output_labels)
+        else:
+            if isinstance(signals, str):
+                signals = [signals]
+            names = []
+            for s_ in signals:
+                fam = [s_] if s_ in self._out_index else self._family(s_)
+                fam = [n for n in fam if n in self._out_index]
+                if not fam:
+                    raise ValidationError("signals", s_, f"a signal of this run {self.signal_families()}")
+                names += [n for n in fam if n not in names]
+        Y = self.outputs[:, [self._out_index[n] for n in names]]
+        struct = f"{self.controller}/{self.estimator}/{self.quantizer or 'none'}" if self.controller else self.system_name
+        return ct.TimeResponseData(self.t, Y.T, self.states.T, None, output_labels=names,
+                                   state_labels=list(self.state_labels), title=f"{struct} ({self.engine}, {self.mode})",
                                    sysname=self.system_name or None, issiso=False)
 
     def to_pandas(self):

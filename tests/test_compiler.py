@@ -256,3 +256,10 @@ def test_result_signals_by_name(paper):
         res.nonsense  # noqa: B018
     tr = res.to_timeresponse()
     assert tr.states.shape == (8, 101) and "dsc_abar[0]" in tr.state_labels and "u_q[1]" in tr.output_labels
+    sel = res.to_timeresponse(["e_p", "u_q[1]"])
+    assert sel.output_labels == ["e_p[0]", "e_p[1]", "u_q[1]"]
+    np.testing.assert_array_equal(sel.outputs[2], res.u_q[:, 1])
+    cp = sel.plot()  # python-control's own plot: one axes per selected output
+    assert cp.lines.shape == (3, 1)
+    with pytest.raises(mg.ValidationError, match="signals"):
+        res.to_timeresponse(["no_such"])
