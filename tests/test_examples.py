@@ -75,15 +75,20 @@ def test_example_script_runs(script, tmp_path):
         CHECKS[script](proc.stdout)
 
 
-@pytest.mark.slow
-def test_walkthrough_notebook_executes():
+def _run_notebook(name):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")
-    nb = nbformat.read(EXAMPLES / "paper_walkthrough.ipynb", as_version=4)
+    nb = nbformat.read(EXAMPLES / name, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                                      resources={"metadata": {"path": str(EXAMPLES.parent)}})
     os.environ.setdefault("PYTHONPATH", str(EXAMPLES.parent))
     client.execute()
+    return nb
+
+
+@pytest.mark.slow
+def test_walkthrough_notebook_executes():
+    nb = _run_notebook("paper_walkthrough.ipynb")
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
     assert not errors
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
@@ -104,17 +109,6 @@ def test_walkthrough_notebook_is_committed_with_its_outputs():
     assert [c.execution_count for c in code] == list(range(1, len(code) + 1))
     assert not [o for c in code for o in c.outputs if o.output_type == "error"]
     assert sum("image/png" in o.get("data", {}) for c in code for o in c.outputs) == 5
-
-
-def _run_notebook(name):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    nb = nbformat.read(EXAMPLES / name, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
-                                     resources={"metadata": {"path": str(EXAMPLES.parent)}})
-    os.environ.setdefault("PYTHONPATH", str(EXAMPLES.parent))
-    client.execute()
-    return nb
 
 
 @pytest.mark.slow

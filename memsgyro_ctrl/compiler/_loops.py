@@ -62,6 +62,7 @@ def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
     return 0, 0, 0.0
 
 
+# Each loop allocates its scratch arrays itself, so that numba keeps them local to the loop.
 @numba.njit(**_JIT)
 def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
             out_x, out_y, info):
