@@ -26,10 +26,12 @@ import math
 import time as _time
 from dataclasses import dataclass, field
 
+import control as ct
 import numpy as np
 
 from . import metrics as _metrics
 from .closed_loop import structure_label
+from .compiler import CompiledDiagram, compile as compile_diagram
 from .errors import ValidationError
 from .params import Config
 from .simulate import (
@@ -134,10 +136,17 @@ def _as_configs(cfgs) -> list:
     return out
 
 
-def pack_batch(cd, cfgs):
-    """The engine's arrays of a batch: ``P`` (B x np), ``X0`` (B x nx), the limits ``lo, hi`` (B x nl)."""
-    P = np.ascontiguousarray(np.stack([cd.pack_config(c) for c in cfgs]))
-    X0 = np.ascontiguousarray(np.stack([cd.x0(P[b], cfg=c) for b, c in enumerate(cfgs)]))
+def pack_batch(cd, cfgs, by_params: bool = False):
+    """The engine's arrays of a batch: ``P`` (B x np), ``X0`` (B x nx), the limits ``lo, hi`` (B x nl).
+
+    ``cfgs`` are configurations, or (``by_params``) parameter overrides of the diagram.
+    """
+    if by_params:
+        P = np.ascontiguousarray(np.stack([cd.pack(p) for p in cfgs]))
+        X0 = np.ascontiguousarray(np.stack([cd.x0(P[b]) for b in range(len(cfgs))]))
+    else:
+        P = np.ascontiguousarray(np.stack([cd.pack_config(c) for c in cfgs]))
+        X0 = np.ascontiguousarray(np.stack([cd.x0(P[b], cfg=c) for b, c in enumerate(cfgs)]))
     lims = [cd.limits(P[b]) for b in range(len(cfgs))]
     idx, on = lims[0][0], lims[0][3]
     lo = np.ascontiguousarray(np.stack([lm[1] for lm in lims]).reshape(len(cfgs), -1))
@@ -221,14 +230,19 @@ def _row_from_result(res, t_from: float) -> dict:
 def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled", controller: str = "ppc",
                    estimator: str = "mlp", quantizer: str | None = "log", *, record: str = "full",
                    t_from: float | None = None, stride: int = 1, divergence_bound: float = 1e9,
-                   parallel: bool = True) -> BatchResult:
+                   parallel: bool = True, params=None) -> BatchResult:
     """Run B scenarios of one structure in one compiled call of the fast engine.
 
     Parameters
     ----------
-    cfgs : sequence of Config
+    cfgs : sequence of Config, or a diagram
         The scenarios. They may differ in every parameter and initial state, but must share
-        ``n_nodes`` (the size of the estimator's state).
+        ``n_nodes`` (the size of the estimator's state). Or a diagram (a
+        ``control.InterconnectedSystem`` of kernel blocks, or a compiled one) whose scenarios are
+        ``params``.
+    params : sequence of dict, optional
+        With a diagram: one parameter override per scenario, by name, as ``simulate(sys,
+        params=...)`` takes it (default one scenario, the diagram's own parameters).
     T, dt, mode, controller, estimator, quantizer
         As for :func:`memsgyro_ctrl.simulate` with ``engine="fast"``; one structure for all.
     record : {"full", "metrics"}
@@ -269,11 +283,24 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
     >>> list(out.metrics["status"])
     ['ok', 'ok']
     """
-    cfgs = _as_configs(cfgs)
+    diagram = None
+    if isinstance(cfgs, (ct.InterconnectedSystem, CompiledDiagram)):
+        diagram = cfgs if isinstance(cfgs, CompiledDiagram) else compile_diagram(cfgs)
+        scenarios = [{}] if params is None else list(params)
+        if not scenarios or not all(isinstance(p_, dict) for p_ in scenarios):
+            raise ValidationError("params", params, "a non-empty list of dicts, one parameter override per scenario")
+        cfgs = [None] * len(scenarios)
+        controller = estimator = quantizer = None
+    elif params is not None:
+        raise ValidationError("params", params, "None with a list of configurations (change them with cfg.replace)")
+    else:
+        cfgs = _as_configs(cfgs)
     if record not in RECORDS:
         raise ValidationError("record", record, f"one of {list(RECORDS)}")
-    quantizer, T, dt, n_steps, divergence_bound = check_run_arguments(
-        mode, controller, estimator, quantizer, T, dt, divergence_bound)
+    named = ("ppc", "mlp", "log") if diagram is not None else (controller, estimator, quantizer)
+    quantizer_, T, dt, n_steps, divergence_bound = check_run_arguments(mode, *named, T, dt, divergence_bound)
+    if diagram is None:
+        quantizer = quantizer_
     if t_from is None:
         t_from = min(0.5, T / 2)
     try:
@@ -290,8 +317,14 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         raise ValidationError("parallel", parallel, "True or False")
 
     B = len(cfgs)
-    cd = structure_diagram(cfgs[0], controller, estimator, quantizer)
-    P, X0, lim = pack_batch(cd, cfgs)
+    if diagram is None:
+        cd = structure_diagram(cfgs[0], controller, estimator, quantizer)
+        P, X0, lim = pack_batch(cd, cfgs)
+    else:
+        cd = diagram
+        if mode == "sampled" and not cd.hold:
+            raise ValidationError("mode", mode, "'continuous' for a diagram without held signals (no u_q)")
+        P, X0, lim = pack_batch(cd, scenarios, by_params=True)
     idx, lo, hi, on = lim
     sampled = mode == "sampled"
     uext = np.zeros(cd.ninputs)

@@ -92,9 +92,12 @@ def funnel_margin(res, t_from: float = 0.0, t_to: float = math.inf) -> np.ndarra
     Positive: the error stayed inside (13); it is the fraction of rho by which it did.
     """
     m = _window(res, t_from, t_to)
-    f = res.config.funnel
     zeta = res.e_p[m] / res.rho[m]
-    return np.minimum(np.asarray(f.eps_up) - zeta, zeta + np.asarray(f.eps_lo)).min(axis=0)
+    if res.config is not None:
+        f = res.config.funnel
+        return np.minimum(np.asarray(f.eps_up) - zeta, zeta + np.asarray(f.eps_lo)).min(axis=0)
+    lo, hi = (np.asarray(b)[0] / np.asarray(res.rho)[0] for b in res.eps_bounds)  # a diagram's own limits
+    return np.minimum(hi - zeta, zeta - lo).min(axis=0)
 
 
 def peak_error(res, t_from: float = 0.0, t_to: float = math.inf) -> np.ndarray:

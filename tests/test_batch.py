@@ -162,3 +162,20 @@ def test_divergence_is_recorded_like_simulate_reports_it(paper, bound):
         assert row["violation_axis"] == -1  # diverged, not a funnel violation: no axis
         np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]], mg.metrics.transmissions(res))
         np.testing.assert_array_equal([row["funnel_margin[0]"], row["funnel_margin[1]"]], mg.metrics.funnel_margin(res))
+
+
+def test_a_batch_of_a_diagram_over_parameter_overrides(paper):
+    """simulate_batch on a diagram: one scenario per params dict, each equal to simulate(sys, params=...)."""
+    sys = mg.build_closed_loop(paper)
+    scenarios = [{}, {"k1": 120.0}, {"level_ratio": 0.85, "tau": 0.004}]
+    out = mg.simulate_batch(sys, T=0.05, dt=DT, params=scenarios, t_from=0.02)
+    met = mg.simulate_batch(sys, T=0.05, dt=DT, params=scenarios, t_from=0.02, record="metrics").metrics
+    for b, p in enumerate(scenarios):
+        one = mg.simulate(sys, T=0.05, dt=DT, params=p)
+        np.testing.assert_array_equal(out[b].states, one.states)
+        assert list(mg.metrics.transmissions(one)) == [met["transmissions[0]"][b], met["transmissions[1]"][b]]
+        assert met["funnel_margin[1]"][b] == pytest.approx(mg.metrics.funnel_margin(one)[1], rel=1e-12)
+    with pytest.raises(mg.ValidationError, match="params"):
+        mg.simulate_batch(sys, T=0.05, params=[{"k1": 1.0}, "k1"])
+    with pytest.raises(mg.ValidationError, match="params"):
+        mg.simulate_batch([paper], T=0.05, params=[{}])
