@@ -31,7 +31,8 @@ import numpy as np
 
 from . import metrics as _metrics
 from .closed_loop import structure_label
-from .compiler import CompiledDiagram, compile as compile_diagram
+from .compiler import CompiledDiagram
+from .compiler import compile as compile_diagram
 from .errors import ValidationError
 from .params import Config
 from .simulate import (
