@@ -318,3 +318,27 @@ def test_sweep_result_repr_and_html(reference):
     ok = int((reference.table["status"] == "ok").sum())
     assert f"{ok} of 6" in html and "steady_std[0]" in html and "Pareto front size (drive)" in html
     assert html.count("<tr") < 40
+
+
+def test_a_sweep_with_a_users_block_writes_and_resumes(paper, tmp_path):
+    import numba
+
+    from memsgyro_ctrl.signals import vec
+
+    @numba.njit
+    def band(t, x, u, p, y):
+        for i in range(2):
+            y[i] = 0.0 if abs(u[i]) < p[i] else u[i]
+
+    q = mg.kernel_block(band, inputs=vec("u"), outputs=vec("u_q"), params={"band": (1.0, 1.0)}, name="quant")
+    path = str(tmp_path / "sw.csv")
+    a = mg.sweep(paper, {"k1": [100.0, 150.0]}, path, T=0.01, quantizer=q, progress=False)
+    meta = json.loads(pathlib.Path(path + ".meta.json").read_text())
+    assert meta["settings"]["quantizer"]["block"] == "quant" and meta["settings"]["quantizer"]["kind"] == "user"
+    b = mg.sweep(paper, {"k1": [100.0, 150.0, 200.0]}, path, T=0.01, quantizer=q, progress=False, resume=True)
+    assert len(a.table) == 2 and len(b.table) == 3
+    one = mg.simulate(paper.replace(k1=200.0), T=0.01, quantizer=q)
+    row = b.table[b.table["k1"] == 200.0].iloc[0]
+    assert int(row["transmissions[0]"]) == mg.metrics.transmissions(one)[0]
+    with pytest.raises(mg.ValidationError, match="client"):
+        mg.sweep(paper, {"k1": [100.0]}, T=0.01, quantizer=q, progress=False, client=object())

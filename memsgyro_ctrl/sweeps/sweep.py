@@ -32,6 +32,7 @@ import math
 import os
 from dataclasses import dataclass, field
 
+import control as ct
 import numpy as np
 
 from .. import _io
@@ -162,6 +163,18 @@ def _configs(cfg: Config, points: list[dict]) -> list[Config]:
         seen[text] = i
         out.append(c)
     return out
+
+
+def _setting_record(v):
+    """A run setting as the sweep's settings file records it: a block by its name, kind and code."""
+    from ..kernel_block import KernelBlock
+
+    if isinstance(v, KernelBlock):
+        return {"block": v.name, "kind": v.kind,
+                "structure": hashlib.sha256(repr(v.structure_key()).encode()).hexdigest()[:16]}
+    if isinstance(v, ct.NonlinearIOSystem):
+        return {"block": v.name, "kind": type(v).__name__}
+    return v
 
 
 # ----------------------------------------------------------------------------- the worker side
@@ -543,8 +556,12 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
     by_key = dict(zip(keys, points))
     cfg_by_key = dict(zip(keys, cfgs))
     columns = _columns(names)
-    meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names, "settings": settings,
-            "points": points}
+    blocks_given = [v for v in (controller, estimator, quantizer) if isinstance(v, ct.NonlinearIOSystem)]
+    if blocks_given and client is not None:
+        raise ValidationError("client", client, "None with a block of one's own in the loop",
+                              hint="A cluster's workers receive plain data; run the sweep in this process.")
+    meta = {"format": META_FORMAT, "base_config": cfg.to_dict(), "names": names,
+            "settings": {k: _setting_record(v) for k, v in settings.items()}, "points": points}
 
     with contextlib.ExitStack() as lock:
         path = None
