@@ -11,6 +11,7 @@ the kernels, so ``control.interconnect``, ``control.linearize`` and
       rhs(t, x, u, p, dx)         # writes the state derivative into dx
       rhs(t, x, u, p, y, dx)      # or: also reads y, the outputs of the same evaluation
       init(t, u, p, x)            # optional: sets the initial state from the inputs at t0
+      update(t, x, u, p, y, xn)   # or, instead of rhs: sampled memory (see below)
 
 - which of its inputs its output reads (``feedthrough``), which the compiler uses to order the
   blocks of a diagram and to find algebraic loops;
@@ -19,6 +20,16 @@ the kernels, so ``control.interconnect``, ``control.linearize`` and
   same record, and so through the same validation;
 - optionally, limits on some of its outputs (the prescribed funnel), which the engines check at
   every accepted sample.
+
+A block with ``update`` instead of ``rhs`` has *sampled memory* (a hysteresis quantizer's level,
+an event-triggered sender's last value, a one-sample delay). Its states change only at the sample
+instants ``t_k = t0 + k dt``: after the diagram's outputs at ``t_k`` are computed (the block's
+``out`` sees the memory from before the sample), ``update`` writes the memory after the sample into
+``xn``. Its outputs are held over ``[t_k, t_k+1)`` in both of the compiled engine's modes, as the
+outputs of a digital device are. python-control sees the same block as a continuous system whose
+memory states have zero derivative: consistent, with the memory frozen (what ``linearize`` and
+``input_output_response`` of the block alone work with); ``simulate(engine="control")`` refuses a
+diagram with such a block, since python-control's continuous solver has no sample instants.
 
 :func:`memsgyro_ctrl.compile` turns a diagram of such blocks into one compiled step.
 """
@@ -274,8 +285,8 @@ class KernelBlock(ct.NonlinearIOSystem):
 
     Attributes
     ----------
-    out_kernel, rhs_kernel, init_kernel
-        The kernels (``rhs_kernel`` and ``init_kernel`` may be None).
+    out_kernel, rhs_kernel, init_kernel, update_kernel
+        The kernels (each but ``out_kernel`` may be None; a block has ``rhs`` or ``update``, not both).
     rhs_reads_outputs : bool
         ``rhs`` has the form ``rhs(t, x, u, p, y, dx)``.
     feedthrough : tuple of int
@@ -293,9 +304,9 @@ class KernelBlock(ct.NonlinearIOSystem):
     """
 
     def __init__(self, out, rhs=None, *, inputs, outputs, states=(), record: ParamRecord, name=None, x0=None,
-                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user"):
+                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user", update=None):
         label = name or "block"
-        for role, fn in (("out", out), ("rhs", rhs), ("init", init)):
+        for role, fn in (("out", out), ("rhs", rhs), ("init", init), ("update", update)):
             if fn is None:
                 continue
             if not _is_kernel(fn):
@@ -311,10 +322,18 @@ class KernelBlock(ct.NonlinearIOSystem):
         inputs = list(inputs) if not isinstance(inputs, int) else [f"u[{i}]" for i in range(inputs)]
         outputs = list(outputs) if not isinstance(outputs, int) else [f"y[{i}]" for i in range(outputs)]
         states = list(states) if not isinstance(states, int) else [f"x[{i}]" for i in range(states)]
-        if states and rhs is None:
-            raise ValidationError(f"{label}.rhs", None, "a kernel rhs(t, x, u, p, dx) for a block with states")
-        if rhs is not None and not states:
-            raise ValidationError(f"{label}.states", states, "a non-empty list of state names for a block with rhs")
+        if rhs is not None and update is not None:
+            raise ValidationError(f"{label}.update", getattr(update, "py_func", update),
+                                  "None for a block with rhs (a block's states are continuous or sampled memory)")
+        if states and rhs is None and update is None:
+            raise ValidationError(f"{label}.rhs", None, "a kernel rhs(t, x, u, p, dx) (or update(t, x, u, p, y, xn) "
+                                  "for sampled memory) for a block with states")
+        if (rhs is not None or update is not None) and not states:
+            raise ValidationError(f"{label}.states", states, "a non-empty list of state names for a block with "
+                                  + ("rhs" if rhs is not None else "update"))
+        if update is not None and _arity(update) != 6:
+            raise ValidationError(f"{label}.update", getattr(update, "py_func", update),
+                                  "a function update(t, x, u, p, y, xn)")
         reads_y = False
         if rhs is not None:
             a = _arity(rhs)
@@ -325,6 +344,7 @@ class KernelBlock(ct.NonlinearIOSystem):
         if init is not None and _arity(init) != 4:
             raise ValidationError(f"{label}.init", getattr(init, "py_func", init), "a function init(t, u, p, x)")
         self.out_kernel, self.rhs_kernel, self.init_kernel = out, rhs, init
+        self.update_kernel = update
         self.rhs_reads_outputs = reads_y
         self.record = record
         self.kind = kind
@@ -354,6 +374,8 @@ class KernelBlock(ct.NonlinearIOSystem):
             xx = np.ascontiguousarray(x, dtype=float).reshape(-1)
             uu = np.ascontiguousarray(u, dtype=float).reshape(-1)
             dx = np.zeros(nx)
+            if blk.update_kernel is not None:  # sampled memory: constant between sample instants
+                return dx
             if blk.rhs_reads_outputs:
                 y = np.zeros(ny)
                 blk.out_kernel(float(t), xx, uu, p, y)
@@ -376,9 +398,14 @@ class KernelBlock(ct.NonlinearIOSystem):
     def structure_key(self) -> tuple:
         """What the compiled code of this block depends on: kernels and sizes, never values."""
         ident = tuple(kernel_identity(k) if k is not None else "-" for k in
-                      (self.out_kernel, self.rhs_kernel, self.init_kernel))
+                      (self.out_kernel, self.rhs_kernel, self.init_kernel, self.update_kernel))
         return (self.kind, ident, self.rhs_reads_outputs, self.ninputs, self.noutputs, self.nstates,
                 self.feedthrough, self.record.key())
+
+    @property
+    def has_memory(self) -> bool:
+        """The block's states are sampled memory (it has an ``update`` kernel)."""
+        return self.update_kernel is not None
 
     def limit_arrays(self, p: np.ndarray):
         """``(output indices, lo, hi)`` of the limited outputs for the parameter vector ``p``."""
@@ -398,7 +425,7 @@ class KernelBlock(ct.NonlinearIOSystem):
 
 
 def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name=None, x0=None,
-                 feedthrough=None, init=None) -> KernelBlock:
+                 feedthrough=None, init=None, update=None) -> KernelBlock:
     """A block of one's own from numba kernels: runs in python-control and in the compiled engine.
 
     Parameters
@@ -429,6 +456,12 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
     init : numba-compiled function, optional
         ``init(t, u, p, x)``: sets the initial state from the inputs at the initial time (as the DSC
         filter sets ``abar(0) = alpha(0)``).
+    update : numba-compiled function, optional
+        ``update(t, x, u, p, y, xn)``, instead of ``rhs``: the states are *sampled memory*. At each
+        sample instant, after ``out`` has computed ``y`` from the memory ``x`` held so far and the
+        inputs ``u``, it writes the memory after the sample into ``xn``. The block's outputs are
+        held between samples (in both modes of the compiled engine); python-control sees the memory
+        as states of zero derivative. A hysteresis, an event-triggered sender, a one-sample delay.
 
     Returns
     -------
@@ -452,5 +485,5 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
     label = name or "block"
     return KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
                        record=UserRecord(label, params), name=name, x0=x0, feedthrough=feedthrough, init=init,
-                       kind="user")
+                       kind="user", update=update)
 

@@ -267,7 +267,7 @@ def simulate(system, T: float = 1.0, dt: float = 1e-4, engine: str = "fast", mod
         if max_wall_time is not None:
             raise ValidationError("max_wall_time", max_wall_time, "None with engine='fast' (it always finishes)")
         cd, cfg, labels = _as_diagram(system, controller, estimator, quantizer, hold)
-        if mode == "sampled" and not cd.hold:
+        if mode == "sampled" and not cd.hold and not cd.plan.mem_blocks:
             raise ValidationError("hold", hold, "the signals to hold over each sample in mode='sampled'",
                                   hint="This diagram has no u_q signal: pass hold=['name', ...].")
         check_record_size(n_steps, stride, cd.nx + cd.ny, dt)
@@ -384,6 +384,12 @@ def _simulate_control(system, controller, estimator, quantizer, n_steps, dt, on_
         cfg, sys, labels = None, system, (None, None, None)
     else:
         raise ValidationError("system", type(system).__name__, "a memsgyro_ctrl.Config or a control.InterconnectedSystem")
+    for b in sys.syslist:
+        if getattr(b, "has_memory", False):
+            raise ValidationError(
+                "engine", "control", f"'fast' for a diagram with block '{b.name}' ({b.kind}), whose states are "
+                "sampled memory", hint="python-control's continuous solver has no sample instants at which the memory "
+                "would change; the compiled engine updates it at every step (both modes).")
     try:
         cd = compile_diagram(sys)
     except ValidationError:

@@ -263,3 +263,73 @@ def test_result_signals_by_name(paper):
     assert cp.lines.shape == (3, 1)
     with pytest.raises(mg.ValidationError, match="signals"):
         res.to_timeresponse(["no_such"])
+
+
+# ----------------------------------------------------------------------------- sampled memory
+@numba.njit(cache=True)
+def _ramp_out(t, x, u, p, y):
+    y[0] = p[0] * t
+
+
+@numba.njit(cache=True)
+def _delay_out(t, x, u, p, y):
+    y[0] = x[0]
+
+
+@numba.njit(cache=True)
+def _delay_update(t, x, u, p, y, xn):
+    xn[0] = u[0]
+
+
+@numba.njit(cache=True)
+def _integ_out(t, x, u, p, y):
+    y[0] = x[0]
+
+
+@numba.njit(cache=True)
+def _integ_rhs(t, x, u, p, dx):
+    dx[0] = u[0]
+
+
+def _delay_loop():
+    r = mg.kernel_block(_ramp_out, inputs=[], outputs=["r"], params={"slope": 2.0}, name="ramp")
+    d = mg.kernel_block(_delay_out, inputs=["r"], outputs=["rd"], states=["m"], update=_delay_update,
+                        feedthrough=False, name="delay")
+    i = mg.kernel_block(_integ_out, _integ_rhs, inputs=["rd"], outputs=["z"], states=["z"], feedthrough=False,
+                        name="int")
+    return ct.interconnect([r, d, i], inplist=[], outlist=["r", "rd", "z"], name="delay_loop")
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_sampled_memory_is_a_one_sample_delay_in_both_modes(mode):
+    """A block with update(): the output at t_k is the memory from before the sample (r(t_k-1)),
+    held over the step, so the integrator sees a staircase: z(t_k) = sum_{j<k} dt * r(t_j-1)."""
+    sys = _delay_loop()
+    dt, n = 1e-3, 20
+    res = mg.simulate(sys, T=n * dt, dt=dt, mode=mode)
+    t = np.arange(n + 1) * dt
+    r_prev = np.concatenate([[0.0], 2.0 * t[:-1]])
+    np.testing.assert_allclose(res.signal("rd"), r_prev, rtol=0, atol=1e-15)
+    z = np.concatenate([[0.0], np.cumsum(dt * r_prev[:-1])])
+    np.testing.assert_allclose(res.signal("z"), z, rtol=1e-12, atol=1e-18)
+    # the memory recorded at t_k is what the block held coming into the sample
+    np.testing.assert_allclose(res.signal("delay_m") if res.has("delay_m") else res.states[:, 0], r_prev, atol=1e-15)
+
+
+def test_sampled_memory_in_python_control_is_frozen_and_control_engine_refuses_it():
+    sys = _delay_loop()
+    d = sys.syslist[1]
+    assert d.has_memory
+    np.testing.assert_array_equal(d._rhs(0.0, np.array([3.0]), np.array([5.0])), [0.0])
+    assert d.output(0.0, [3.0], [5.0])[0] == 3.0
+    with pytest.raises(mg.ValidationError, match="sampled memory"):
+        mg.simulate(sys, T=0.01, dt=1e-3, engine="control")
+
+
+def test_update_kernel_is_checked():
+    with pytest.raises(mg.ValidationError, match="update"):
+        mg.kernel_block(_delay_out, _integ_rhs, inputs=["r"], outputs=["rd"], states=["m"], update=_delay_update)
+    with pytest.raises(mg.ValidationError, match="update"):
+        mg.kernel_block(_delay_out, inputs=["r"], outputs=["rd"], states=["m"], update=_integ_rhs)
+    with pytest.raises(mg.ValidationError, match="states"):
+        mg.kernel_block(_delay_out, inputs=["r"], outputs=["rd"], update=_delay_update)

@@ -4,7 +4,10 @@ They call the module's generated ``evaluate`` (every block's ``out`` in feedthro
 every ``rhs``), ``capture`` (copy the held signals) and the sizes ``NX, NY, NU, NH``:
 
 - ``advance``: stages 2-4 of classical RK4 from ``(t, x)`` whose first stage is evaluated, and the
-  update of ``x`` in place. With ``hold`` the held signals keep the values captured at ``t``.
+  update of ``x`` in place. The held signals keep the values captured at ``t`` (the sampled-memory
+  blocks' outputs always, the ``hold`` signals when ``sampled``).
+- at each sample instant, after the first stage: ``capture`` the held signals, then ``update`` the
+  sampled memory (blocks with an ``update`` kernel) from the outputs and inputs at the instant.
 - ``check``: the status of an accepted point (non-finite state or signal, divergence, a limit).
 - ``run_one`` / ``run_metrics``: one scenario, recording every ``stride``-th point, or only the
   figures of merit; ``run_batch`` / ``run_batch_metrics``: over a leading batch axis on threads.
@@ -15,16 +18,16 @@ Status codes: 0 ok, 1 limit (funnel), 2 non-finite, 3 diverged. ``where`` is a s
 
 LOOPS = r'''
 @numba.njit(inline="always", **_JIT)
-def advance(t, dt, x, P, uext, hold, hbuf, k1, k2, k3, k4, xs, Y, U):
+def advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U):
     for j in range(NX):
         xs[j] = x[j] + 0.5 * dt * k1[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, hold, hbuf)
+    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, True, sampled, hbuf)
     for j in range(NX):
         xs[j] = x[j] + 0.5 * dt * k2[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, hold, hbuf)
+    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, True, sampled, hbuf)
     for j in range(NX):
         xs[j] = x[j] + dt * k3[j]
-    evaluate(t + dt, xs, P, uext, k4, Y, U, hold, hbuf)
+    evaluate(t + dt, xs, P, uext, k4, Y, U, True, sampled, hbuf)
     for j in range(NX):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -75,10 +78,11 @@ def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_l
     Y = np.zeros(NY)
     U = np.zeros(NU)
     hbuf = np.zeros(max(NH, 1))
+    xm = np.zeros(max(NM, 1))
     rec = 0
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        evaluate(t, x, P, uext, k1, Y, U, False, hbuf)
+        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf)
         status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
         if status != 0 or k % stride == 0 or k == n_steps:
             out_x[rec, :] = x
@@ -93,8 +97,9 @@ def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_l
             return
         if k == n_steps:
             break
-        if sampled:
-            capture(Y, hbuf)
+        capture(Y, hbuf, sampled)
+        if HAS_MEMORY:
+            update(t, x, P, uext, Y, U, xm)
         advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
     info[0] = 0
     info[1] = -1
@@ -113,6 +118,7 @@ def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, m
     Y = np.zeros(NY)
     U = np.zeros(NU)
     hbuf = np.zeros(max(NH, 1))
+    xm = np.zeros(max(NM, 1))
     na = acc_idx.shape[0]
     nt = trans_idx.shape[0]
     nm = mon_idx.shape[0]
@@ -131,7 +137,7 @@ def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, m
     k_last = n_steps
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        evaluate(t, x, P, uext, k1, Y, U, False, hbuf)
+        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf)
         steady = t >= t_from - 1e-12
         if steady:
             cnt += 1
@@ -163,8 +169,9 @@ def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, m
             if k == 0 or q != prev[m]:
                 trans[m] += 1.0
             prev[m] = q
-        if sampled:
-            capture(Y, hbuf)
+        capture(Y, hbuf, sampled)
+        if HAS_MEMORY:
+            update(t, x, P, uext, Y, U, xm)
         advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
     out[0] = status
     out[1] = k_last if status != 0 else -1
@@ -210,6 +217,6 @@ def rhs(t, x, P, uext):
     Y = np.zeros(NY)
     U = np.zeros(NU)
     hbuf = np.zeros(max(NH, 1))
-    evaluate(t, x, P, uext, dx, Y, U, False, hbuf)
+    evaluate(t, x, P, uext, dx, Y, U, False, False, hbuf)
     return dx, Y
 '''
