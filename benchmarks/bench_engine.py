@@ -38,7 +38,11 @@ from memsgyro_ctrl.signals import vec
 from memsgyro_ctrl.simulate import structure_diagram
 
 T, DT = 1.0, 1e-4
-TARGET = 1.5
+#: run_one against the hand-written loop: at most this ratio in both modes.
+TARGET = 0.35
+#: e_p of the compiled loop against the hand-written one (the same equations; the compiled blocks
+#: evaluate the basis and the time functions by recurrences: rounding-level differences).
+E_RTOL = 1e-9
 
 
 @numba.njit
@@ -96,11 +100,12 @@ def main(repeat: int = 15) -> int:
         res = mg.simulate(cfg, T=T, dt=DT, mode=mode_name)
         ures = mg.simulate(ucd, T=T, dt=DT, mode=mode_name)
         assert m == n + 1 and res.n == n + 1, "a run stopped early"
-        diff = float(np.abs(res.e_p - e_base).max())
-        assert diff == 0.0, f"e_p differs from the baseline by {diff:g}"
-        assert np.array_equal(ures.e_p, res.e_p), "the user's quantizer block gives other numbers"
-        print(f"\n-- mode {mode_name}: e_p of the toolbox, of the loop with the user's block and of the baseline are "
-              f"identical (max |difference| = {diff:g} over {n + 1} samples x 2 axes)")
+        diff = float(np.abs(res.e_p - e_base).max() / np.abs(e_base).max())
+        assert diff <= E_RTOL, f"e_p differs from the baseline by {diff:g} (relative)"
+        udiff = float(np.abs(ures.e_p - res.e_p).max() / np.abs(e_base).max())
+        assert udiff <= E_RTOL, "the user's quantizer block gives other numbers"
+        print(f"\n-- mode {mode_name}: e_p of the toolbox and of the baseline agree to {diff:.1e} relative, "
+              f"the loop with the user's block to {udiff:.1e} ({n + 1} samples x 2 axes)")
         runs = _runs(mode_name, cfg, c, C, x0b, n, e_base, cd, ucd)
         for fn in runs.values():
             fn()
@@ -117,7 +122,7 @@ def main(repeat: int = 15) -> int:
                 worst = max(worst, ratio)
             print(f"   {k:40s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  ratio to baseline {ratio:5.2f}")
     ok = worst <= TARGET
-    print(f"\nrun_one (every signal recorded) is within {worst:.2f}x of the baseline "
+    print(f"\nrun_one (every signal recorded) takes {worst:.2f}x the baseline's time in the slower mode "
           f"({'meets' if ok else 'misses'} the {TARGET}x target)")
     return 0
 

@@ -20,6 +20,7 @@ from .signals import (
     F_HAT,
     H_SQ,
     RHO,
+    RHO_DOT,
     U_Q,
     X_P,
     X_PD,
@@ -70,7 +71,7 @@ def closed_loop_outputs(controller: str, estimator: str = "mlp") -> list[str]:
     if estimator == "mlp":
         names += [H_SQ]
     if controller == "ppc":
-        names += [Z, ABAR, ABAR_DOT, V]
+        names += [RHO_DOT, Z, ABAR, ABAR_DOT, V]
     else:
         names += [ALPHA_DOT]
     return [s for n in names for s in vec(n)]
@@ -103,7 +104,9 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
 
     Notes
     -----
-    Blocks are wired by signal name (``memsgyro_ctrl.signals``)::
+    Blocks are wired by signal name (``memsgyro_ctrl.signals``). The functions of time alone are
+    blocks of their own: ``ref`` (59), ``dist`` (60, the plant's input ``xi``) and, in the proposed
+    scheme, ``funnel`` (14, the inputs ``rho, rho_dot`` of ``ppc``)::
 
         proposed scheme (controller="ppc")
 
@@ -134,7 +137,9 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     _check_structure(controller, estimator, quantizer)
     if quantizer == "none":
         quantizer = None
-    gyro = blocks.gyroscope(cfg)
+    # the functions of time alone are blocks of their own (the compiled engine tabulates them)
+    gyro = blocks.gyroscope(cfg, disturbance="input")
+    dist = blocks.disturbance(cfg)
     ref = blocks.reference(cfg)
     if _is_block(estimator):
         est = estimator
@@ -146,16 +151,17 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
         quant = {"log": blocks.log_quantizer, "uniform": blocks.uniform_quantizer,
                  None: blocks.no_quantizer}[quantizer](cfg)
     if controller == "backstepping":
-        syslist = [gyro, ref, est, blocks.backstepping(cfg), quant, blocks.funnel_monitor(cfg)]
+        syslist = [gyro, dist, ref, est, blocks.backstepping(cfg), quant, blocks.funnel_monitor(cfg)]
     else:
         law = controller if _is_block(controller) else blocks.ppc_law(cfg)
-        syslist = [gyro, ref, blocks.ppc(cfg), blocks.dsc_filter(cfg), est, law, quant]
+        syslist = [gyro, dist, ref, blocks.funnel(cfg), blocks.ppc(cfg, funnel="input"),
+                   blocks.dsc_filter(cfg), est, law, quant]
     names = {}
     for b in syslist:
         if b.name in names:
             raise ValidationError(f"block '{b.name}'", b.name, "a name no other block of the loop has",
                                   hint="Give the block another name= (the toolbox's blocks are named "
-                                       "gyro, ref, ppc, dsc, est, law, quant and funnel).")
+                                       "gyro, dist, ref, funnel, ppc, dsc, est, law and quant; funnel_monitor: funnel).")
         names[b.name] = b
     from .compiler import check_shared_params
 

@@ -12,6 +12,7 @@ the kernels, so ``control.interconnect``, ``control.linearize`` and
       rhs(t, x, u, p, y, dx)      # or: also reads y, the outputs of the same evaluation
       init(t, u, p, x)            # optional: sets the initial state from the inputs at t0
       update(t, x, u, p, y, xn)   # or, instead of rhs: sampled memory (see below)
+      grid(t0, h, n, p, Y)        # optional, a block of time alone: Y[i] = out at t0 + i h, i < n
 
 - which of its inputs its output reads (``feedthrough``), which the compiler uses to order the
   blocks of a diagram and to find algebraic loops;
@@ -20,6 +21,12 @@ the kernels, so ``control.interconnect``, ``control.linearize`` and
   same record, and so through the same validation;
 - optionally, limits on some of its outputs (the prescribed funnel), which the engines check at
   every accepted sample.
+
+A block with neither inputs nor states is a function of time alone (the reference, the funnel, a
+disturbance). The compiled engine evaluates such a block on the grid of RK4 stage times
+``t_k + i dt/2`` only, once per distinct time and a chunk of steps at a time; its optional ``grid``
+kernel gives the outputs on such a grid at once, by a recurrence (a rotation for a sinusoid, a
+product for an exponential) that starts again from the direct formula at every chunk.
 
 A block with ``update`` instead of ``rhs`` has *sampled memory* (a hysteresis quantizer's level,
 an event-triggered sender's last value, a one-sample delay). Its states change only at the sample
@@ -285,8 +292,9 @@ class KernelBlock(ct.NonlinearIOSystem):
 
     Attributes
     ----------
-    out_kernel, rhs_kernel, init_kernel, update_kernel
-        The kernels (each but ``out_kernel`` may be None; a block has ``rhs`` or ``update``, not both).
+    out_kernel, rhs_kernel, init_kernel, update_kernel, grid_kernel
+        The kernels (each but ``out_kernel`` may be None; a block has ``rhs`` or ``update``, not both;
+        ``grid`` only a block of time alone).
     rhs_reads_outputs : bool
         ``rhs`` has the form ``rhs(t, x, u, p, y, dx)``.
     feedthrough : tuple of int
@@ -304,9 +312,9 @@ class KernelBlock(ct.NonlinearIOSystem):
     """
 
     def __init__(self, out, rhs=None, *, inputs, outputs, states=(), record: ParamRecord, name=None, x0=None,
-                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user", update=None):
+                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user", update=None, grid=None):
         label = name or "block"
-        for role, fn in (("out", out), ("rhs", rhs), ("init", init), ("update", update)):
+        for role, fn in (("out", out), ("rhs", rhs), ("init", init), ("update", update), ("grid", grid)):
             if fn is None:
                 continue
             if not _is_kernel(fn):
@@ -343,8 +351,16 @@ class KernelBlock(ct.NonlinearIOSystem):
             reads_y = a == 6
         if init is not None and _arity(init) != 4:
             raise ValidationError(f"{label}.init", getattr(init, "py_func", init), "a function init(t, u, p, x)")
+        if grid is not None:
+            if inputs or states:
+                raise ValidationError(f"{label}.grid", getattr(grid, "py_func", grid),
+                                      "None for a block with inputs or states (grid is for a function of time alone)")
+            if _arity(grid) != 5:
+                raise ValidationError(f"{label}.grid", getattr(grid, "py_func", grid),
+                                      "a function grid(t0, h, n, p, Y)")
         self.out_kernel, self.rhs_kernel, self.init_kernel = out, rhs, init
         self.update_kernel = update
+        self.grid_kernel = grid
         self.rhs_reads_outputs = reads_y
         self.record = record
         self.kind = kind
@@ -398,9 +414,14 @@ class KernelBlock(ct.NonlinearIOSystem):
     def structure_key(self) -> tuple:
         """What the compiled code of this block depends on: kernels and sizes, never values."""
         ident = tuple(kernel_identity(k) if k is not None else "-" for k in
-                      (self.out_kernel, self.rhs_kernel, self.init_kernel, self.update_kernel))
+                      (self.out_kernel, self.rhs_kernel, self.init_kernel, self.update_kernel, self.grid_kernel))
         return (self.kind, ident, self.rhs_reads_outputs, self.ninputs, self.noutputs, self.nstates,
                 self.feedthrough, self.record.key())
+
+    @property
+    def time_only(self) -> bool:
+        """The block's outputs depend on time (and its parameters) alone: no inputs, no states."""
+        return self.ninputs == 0 and self.nstates == 0
 
     @property
     def has_memory(self) -> bool:
@@ -425,7 +446,7 @@ class KernelBlock(ct.NonlinearIOSystem):
 
 
 def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name=None, x0=None,
-                 feedthrough=None, init=None, update=None) -> KernelBlock:
+                 feedthrough=None, init=None, update=None, grid=None) -> KernelBlock:
     """A block of one's own from numba kernels: runs in python-control and in the compiled engine.
 
     Parameters
@@ -462,6 +483,11 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
         inputs ``u``, it writes the memory after the sample into ``xn``. The block's outputs are
         held between samples (in both modes of the compiled engine); python-control sees the memory
         as states of zero derivative. A hysteresis, an event-triggered sender, a one-sample delay.
+    grid : numba-compiled function, optional
+        ``grid(t0, h, n, p, Y)`` for a block with neither inputs nor states: writes into the rows of
+        the 2-D array ``Y`` the outputs at ``t0 + i h``, ``i < n``, as ``out`` would (a recurrence
+        is welcome: the engine calls it for chunks of a few hundred points, starting each from
+        ``t0`` again). Without it the engine calls ``out`` at each of those times.
 
     Returns
     -------
@@ -485,5 +511,5 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
     label = name or "block"
     return KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
                        record=UserRecord(label, params), name=name, x0=x0, feedthrough=feedthrough, init=init,
-                       kind="user", update=update)
+                       kind="user", update=update, grid=grid)
 

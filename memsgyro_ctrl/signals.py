@@ -19,6 +19,7 @@ X_PD_DOT = "x_pd_dot"
 X_PD_DDOT = "x_pd_ddot"
 E_P = "e_p"  # tracking error (12)
 RHO = "rho"  # performance function (14)
+RHO_DOT = "rho_dot"  # its time derivative
 ZETA = "zeta"  # normalised error e_p / rho
 Z = "z"  # transformed error (18)
 ALPHA = "alpha"  # virtual control (26)
@@ -42,6 +43,7 @@ SIGNAL_DOC = {
     X_PD_DDOT: "reference acceleration x_pd''",
     E_P: "tracking error e_p = x_p - x_pd (12)",
     RHO: "performance function rho (14)",
+    RHO_DOT: "its time derivative rho' (14)",
     ZETA: "normalised error zeta = e_p/rho",
     Z: "transformed error z (18)",
     ALPHA: "virtual control alpha (26)",

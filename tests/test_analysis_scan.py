@@ -115,9 +115,9 @@ def test_scan_validation(paper, orbit):
 # ------------------------------------------------------------------ diagrams: renamed blocks, a user's block
 def _renamed_loop(cfg):
     """The paper's loop with every block under another name (states are found by their own names)."""
-    syslist = [blocks.gyroscope(cfg), blocks.reference(cfg), blocks.ppc(cfg), blocks.dsc_filter(cfg),
-               blocks.mlp_estimator(cfg), blocks.ppc_law(cfg), blocks.log_quantizer(cfg)]
-    names = ["plant", "traj", "funnel", "filt", "nn", "control_law", "lq"]
+    syslist = mg.build_closed_loop(cfg).syslist
+    assert [s.name for s in syslist] == ["gyro", "dist", "ref", "funnel", "ppc", "dsc", "est", "law", "quant"]
+    names = ["plant", "xi_t", "traj", "rho_t", "prescribed", "filt", "nn", "control_law", "lq"]
     renamed = [s.copy(name=n) for s, n in zip(syslist, names)]
     outs = mg.closed_loop_outputs("ppc")
     return ct.interconnect(renamed, inplist=[], outlist=outs, outputs=outs, name="renamed")

@@ -136,7 +136,8 @@ def test_a_parameter_name_shared_with_other_values_is_refused(paper):
         mg.build_closed_loop(paper, quantizer=q)
     # the toolbox's own blocks share u_min (law and quantizer) with one value: accepted
     sys = mg.build_closed_loop(paper)
-    assert sys.syslist[5].params["u_min"] == sys.syslist[6].params["u_min"]
+    by_name = {b.name: b for b in sys.syslist}
+    assert by_name["law"].params["u_min"] == by_name["quant"].params["u_min"]
 
 
 def test_algebraic_loop_is_reported_with_the_block_names(paper):
@@ -208,7 +209,8 @@ def test_generated_module_is_regenerated_identically(paper):
     src = cd.plan.source(cd.key)
     with open(f"{comp.cache_dir()}/step_{cd.key}.py", encoding="utf-8") as fh:
         assert fh.read() == src
-    assert "k0_out(t, x[0:4]" in src and "if not hold:" in src  # the quantizer is skipped while held
+    assert "k0_out(t, x[0:4]" in src and "if not (inner and sampled):" in src  # the quantizer, while held
+    assert "def fill_time" in src and "_grid(t0, h, n" in src  # the functions of time alone, tabulated
 
 
 def test_sampled_mode_holds_the_quantizer_output_over_each_sample(paper):
@@ -223,7 +225,8 @@ def test_sampled_mode_holds_the_quantizer_output_over_each_sample(paper):
     U = np.zeros(cd.plan.nu)
     dx = np.zeros(cd.nx)
     # an inner stage at a perturbed state with the hold on: the plant input is the held value
-    cd.module.evaluate(float(res.t[k]) + 5e-5, x + 1e-3, P, np.zeros(0), dx, Y, U, True, hbuf)
+    TB = np.zeros((1, max(cd.plan.nt, 1)))  # no table: the functions of time at t itself (row -1)
+    cd.module.evaluate(float(res.t[k]) + 5e-5, x + 1e-3, P, np.zeros(0), dx, Y, U, True, True, hbuf, TB, -1)
     i_uq = cd.signal_index(["u_q[0]", "u_q[1]"])
     np.testing.assert_array_equal(Y[i_uq], hbuf)
     i_F = cd.signal_index(["F[0]", "F[1]"])
@@ -333,3 +336,53 @@ def test_update_kernel_is_checked():
         mg.kernel_block(_delay_out, inputs=["r"], outputs=["rd"], states=["m"], update=_integ_rhs)
     with pytest.raises(mg.ValidationError, match="states"):
         mg.kernel_block(_delay_out, inputs=["r"], outputs=["rd"], update=_delay_update)
+
+
+# ----------------------------------------------------------------------------- what the step skips
+def test_inner_stages_evaluate_only_what_the_derivatives_need(paper):
+    cd = mg.compile(mg.build_closed_loop(paper))
+    names = [b.name for b in cd.blocks]
+    held = set(cd.plan.hold_idx)
+    live_sampled = dict(zip(names, cd.plan.inner_live(held)))
+    live_cont = dict(zip(names, cd.plan.inner_live(set())))
+    assert all(live_cont.values())  # continuous: the quantizer feeds the plant
+    assert not live_sampled["quant"] and all(v for k, v in live_sampled.items() if k != "quant")
+    bs = mg.compile(mg.build_closed_loop(paper, controller="backstepping"))
+    live = dict(zip([b.name for b in bs.blocks], bs.plan.inner_live(set())))
+    assert not live["funnel"]  # the monitor: read by nothing, measured at the samples only
+    res = mg.simulate(paper, T=0.02, dt=1e-4, controller="backstepping", mode="continuous")
+    rho = [mg.kernels.funnel.performance(t, paper.funnel.rho_0[0], paper.funnel.rho_inf[0], paper.funnel.l[0])[0]
+           for t in res.t]
+    np.testing.assert_allclose(res.rho[:, 0], rho, rtol=1e-15)  # ... and recorded at every sample
+
+
+@numba.njit(cache=True)
+def _ref_direct(t, x, u, p, y):
+    for i in range(2):
+        a, b, c = mg.kernels.reference.reference(t, p[i], p[2 + i])
+        y[i], y[2 + i], y[4 + i] = a, b, c
+
+
+def test_a_users_function_of_time_without_grid_kernel_is_tabulated_by_its_out(paper):
+    cl = mg.build_closed_loop(paper)
+    r = paper.reference
+    uref = mg.kernel_block(_ref_direct, inputs=[], outputs=vec("x_pd") + vec("x_pd_dot") + vec("x_pd_ddot"),
+                           params={"a": r.amp, "w": r.freq}, name="ref")
+    assert uref.time_only and uref.grid_kernel is None
+    sys = ct.interconnect([uref if b.name == "ref" else b for b in cl.syslist], inplist=[],
+                          outlist=vec("e_p") + vec("x_pd"), check_unused=False)
+    cd = mg.compile(sys)
+    assert "for i in range(n):  # ref: out at each time" in cd.plan.source(cd.key)
+    a = mg.simulate(sys, T=0.3, dt=1e-4)
+    b = mg.simulate(paper, T=0.3, dt=1e-4)
+    t = a.t
+    # out at the grid's times t_chunk + i dt/2, which are t to rounding
+    np.testing.assert_allclose(a.x_pd, np.asarray(r.amp) * np.sin(np.outer(t, r.freq)), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.e_p, b.e_p, rtol=0, atol=1e-12)  # the grid kernel's rotation: rounding
+
+
+def test_grid_kernel_is_checked():
+    with pytest.raises(mg.ValidationError, match="grid"):
+        mg.kernel_block(_ref_direct, inputs=["u"], outputs=["y"], grid=_ref_direct)
+    with pytest.raises(mg.ValidationError, match="grid"):  # six arguments: not grid(t0, h, n, p, Y)
+        mg.kernel_block(_ref_direct, inputs=[], outputs=["y"], grid=_delay_update)

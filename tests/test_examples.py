@@ -119,7 +119,7 @@ def test_compose_your_own_notebook_executes():
     text = "".join(o.get("text", "") for c in code for o in c.outputs)
     # the loop composed by hand is the toolbox's, number for number
     assert float(re.search(r"largest \|e_p difference\| against mg.simulate\(cfg\): (\S+)", text).group(1)) == 0.0
-    assert "['gyro', 'ref', 'ppc', 'dsc', 'est', 'law', 'quant']" in text
+    assert "['dist', 'gyro', 'ref', 'funnel', 'ppc', 'dsc', 'est', 'law', 'quant']" in text
     assert "python-control evaluates it too: [ 0. -7.]" in text  # the dead band of 5 on (2, -7)
     table = next(o["data"]["text/plain"] for c in code for o in c.outputs if "transmissions u_q[0]" in
                  o.get("data", {}).get("text/plain", ""))

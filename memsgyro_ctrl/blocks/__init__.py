@@ -9,15 +9,17 @@ signal names come from :mod:`memsgyro_ctrl.signals`. The equations are the kerne
 
 from .dsc import dsc_filter
 from .estimators import mlp_estimator, rbf_estimator
-from .gyroscope import gyroscope, gyroscope_linear
+from .gyroscope import disturbance, gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
-from .ppc import funnel_monitor, ppc
+from .ppc import funnel, funnel_monitor, ppc
 from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
 from .reference import reference
 
 __all__ = [
     "backstepping",
+    "disturbance",
     "dsc_filter",
+    "funnel",
     "funnel_monitor",
     "gyroscope",
     "gyroscope_linear",

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.estimators import basis, basis_sq_norm, mlp_output, mlp_rate, rbf_output, rbf_rate
+from ..kernels.estimators import (basis, basis_sq_norm, diagonal_grid, grid_basis, grid_gauss_sum, grid_ratio_step,
+                                  mlp_output, mlp_rate, rbf_output, rbf_rate)
 from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
 from ._common import toolbox_block
 
@@ -19,18 +20,35 @@ NAMES = ("centers", "width", "Gamma", "kappa")
 
 
 def layout(n: int) -> ParamLayout:
-    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), centers(2n)]``."""
-    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("centers", 2 * n))
+    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), grid(5), centers(2n)]``.
+
+    ``grid`` is derived from the centres and the width by :func:`pack`: ``[1, c0, d, q(1/b^2),
+    q(2/b^2)]`` when the centres are the even diagonal grid ``(c0 + j d, c0 + j d)`` (the
+    toolbox's default; the basis then follows a recurrence in j, two ``exp`` per evaluation
+    instead of n, :func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum`), else zeros (the
+    direct sum over any centres).
+    """
+    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("grid", 5), ("centers", 2 * n))
 
 
 _L1 = layout(1)
-_N, _WIDTH, _GAMMA, _KAPPA, _CENTERS = _L1.n, _L1.width, _L1.Gamma, _L1.kappa, _L1.centers
+_N, _WIDTH, _GAMMA, _KAPPA, _GRID, _CENTERS = _L1.n, _L1.width, _L1.Gamma, _L1.kappa, _L1.grid, _L1.centers
+
+
+def grid_of(centers, width) -> np.ndarray:
+    """The ``grid`` field of :func:`layout` for these centres and width."""
+    g = diagonal_grid(centers)
+    if g is None:
+        return np.zeros(5)
+    c0, d = g
+    b2 = float(width) * float(width)
+    return np.array([1.0, c0, d, grid_ratio_step(1.0 / b2, d), grid_ratio_step(2.0 / b2, d)])
 
 
 def pack(cfg) -> np.ndarray:
     e = cfg.estimator
     return layout(e.n_nodes).pack({"n": e.n_nodes, "width": e.width, "Gamma": e.Gamma, "kappa": e.kappa,
-                                   "centers": e.centers})
+                                   "grid": grid_of(e.centers, e.width), "centers": e.centers})
 
 
 @kernel
@@ -40,11 +58,29 @@ def _centers(p):
 
 
 @kernel
+def _hsq(x_p, x_v, p):
+    """``||h(x)||^2`` of (11): by the grid recurrence when the centres are an even diagonal grid."""
+    if p[_GRID] != 0.0:
+        w = p[_WIDTH]
+        return grid_gauss_sum(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], 2.0 / (w * w), p[_GRID + 4])
+    return basis_sq_norm(x_p, x_v, _centers(p), p[_WIDTH])
+
+
+@kernel
+def _basis(x_p, x_v, p, h):
+    """The basis (11) into ``h``: by the grid recurrence when the centres are an even diagonal grid."""
+    if p[_GRID] != 0.0:
+        w = p[_WIDTH]
+        grid_basis(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], 1.0 / (w * w), p[_GRID + 3], h)
+    else:
+        basis(x_p, x_v, _centers(p), p[_WIDTH], h)
+
+
+@kernel
 def mlp_out(t, x, u, p, y):
     """(22): ``F_hat_i = 0.5 W_i ||h(x_i)||^2``; also ``h_sq_i = ||h(x_i)||^2`` (11)."""
-    c = _centers(p)
     for i in range(2):
-        hsq = basis_sq_norm(u[i], u[2 + i], c, p[_WIDTH])
+        hsq = _hsq(u[i], u[2 + i], p)
         y[i] = mlp_output(x[i], hsq)
         y[2 + i] = hsq
 
@@ -70,22 +106,20 @@ def mlp_estimator(cfg, name: str = "est"):
 @kernel
 def rbf_out(t, x, u, p, y):
     """(10), (19): ``F_hat_i = w_i^T h(x_i)``."""
-    c = _centers(p)
-    n = c.shape[0] // 2
+    n = int(p[_N])
     h = np.empty(n)
     for i in range(2):
-        basis(u[i], u[2 + i], c, p[_WIDTH], h)
+        _basis(u[i], u[2 + i], p, h)
         y[i] = rbf_output(x[i * n:(i + 1) * n], h)
 
 
 @kernel
 def rbf_rhs(t, x, u, p, dx):
     """RBFNN adaptation: ``w_i' = Gamma_i (e_v_i h(x_i) - kappa_i w_i)``."""
-    c = _centers(p)
-    n = c.shape[0] // 2
+    n = int(p[_N])
     h = np.empty(n)
     for i in range(2):
-        basis(u[i], u[2 + i], c, p[_WIDTH], h)
+        _basis(u[i], u[2 + i], p, h)
         rbf_rate(x[i * n:(i + 1) * n], u[4 + i], h, p[_GAMMA + i], p[_KAPPA + i], dx[i * n:(i + 1) * n])
 
 

@@ -8,7 +8,7 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.plant import disturbance as _xi
-from ..kernels.plant import lumped_disturbance, velocity_rate
+from ..kernels.plant import disturbance_grid, lumped_disturbance, velocity_rate
 from ..signals import U_Q, X_P, X_V, XI, F, vec
 from ._common import check_choice, toolbox_block
 
@@ -105,6 +105,43 @@ def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro"):
     return toolbox_block(cfg, kind=f"gyroscope/{disturbance}", names=NAMES, packer=pack, out=out, rhs=rhs,
                          inputs=inputs, outputs=outputs, states=vec(X_P) + vec(X_V), name=name, feedthrough=ft,
                          x0_of=x0_of)
+
+
+DIST_NAMES = ("dist_cos_amp", "dist_cos_freq", "dist_sin_amp", "dist_sin_freq")
+DIST_LAYOUT = ParamLayout(("dist_cos_amp", 2), ("dist_cos_freq", 2), ("dist_sin_amp", 2), ("dist_sin_freq", 2))
+_XCA, _XCF, _XSA, _XSF = (DIST_LAYOUT.dist_cos_amp, DIST_LAYOUT.dist_cos_freq, DIST_LAYOUT.dist_sin_amp,
+                          DIST_LAYOUT.dist_sin_freq)
+
+
+def pack_disturbance(cfg) -> np.ndarray:
+    d = cfg.disturbance
+    return DIST_LAYOUT.pack({"dist_cos_amp": d.cos_amp, "dist_cos_freq": d.cos_freq, "dist_sin_amp": d.sin_amp,
+                             "dist_sin_freq": d.sin_freq})
+
+
+@kernel
+def disturbance_out(t, x, u, p, y):
+    """(60) on both axes: ``xi``."""
+    for i in range(2):
+        y[i] = _xi(t, p[_XCA + i], p[_XCF + i], p[_XSA + i], p[_XSF + i])
+
+
+@kernel
+def disturbance_grid_out(t0, h, n, p, Y):
+    """``disturbance_out`` on the grid ``t0 + i h`` (i < n), by rotation recurrences."""
+    for i in range(2):
+        disturbance_grid(t0, h, n, p[_XCA + i], p[_XCF + i], p[_XSA + i], p[_XSF + i], Y, i)
+
+
+def disturbance(cfg, name: str = "dist"):
+    """The external disturbance (60) as a block of time alone: output ``xi``; no inputs.
+
+    What :func:`gyroscope` with ``disturbance="input"`` reads, as
+    :func:`~memsgyro_ctrl.build_closed_loop` wires it; the compiled engine evaluates it on the grid
+    of stage times by the rotation recurrences of :func:`disturbance_grid_out`.
+    """
+    return toolbox_block(cfg, kind="disturbance/sine", names=DIST_NAMES, packer=pack_disturbance,
+                         out=disturbance_out, grid=disturbance_grid_out, inputs=[], outputs=vec(XI), name=name)
 
 
 def gyroscope_linear(cfg, name: str = "gyro_lin") -> ct.StateSpace:

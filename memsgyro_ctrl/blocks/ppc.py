@@ -6,10 +6,10 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.funnel import performance
+from ..kernels.funnel import performance, performance_grid, ppc_in_funnel
 from ..kernels.funnel import ppc as _ppc
-from ..signals import ALPHA, E_P, RHO, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
-from ._common import toolbox_block
+from ..signals import ALPHA, E_P, RHO, RHO_DOT, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
+from ._common import check_choice, toolbox_block
 
 FUNNEL_NAMES = ("l", "rho_0", "rho_inf", "eps_up", "eps_lo")
 NAMES = FUNNEL_NAMES + ("k1",)
@@ -38,18 +38,84 @@ def out(t, x, u, p, y):
         y[i], y[2 + i], y[4 + i], y[6 + i], y[8 + i] = e_p, rho, zeta, z, alpha
 
 
-def ppc(cfg, name: str = "ppc"):
+#: The funnel input is read as at least this (the smallest normal float). The funnel block's rho
+#: is at least rho_inf > 0, so this changes no value the loop produces; it keeps the block finite
+#: when python-control evaluates the diagram's outputs by its fixed point, whose first pass feeds
+#: every block zero inputs (a NaN there would spread to every signal through the connection map).
+RHO_FLOOR = 2.2250738585072014e-308
+
+
+@kernel
+def out_given_funnel(t, x, u, p, y):
+    """(12), (18), (26) on both axes with the funnel an input: ``e_p, zeta, z, alpha``."""
+    for i in range(2):
+        rho = RHO_FLOOR if u[6 + i] < RHO_FLOOR else u[6 + i]  # a NaN passes (and is reported)
+        e_p, zeta, z, alpha = ppc_in_funnel(u[i], u[2 + i], u[4 + i], rho, u[8 + i], p[_EPSLO + i],
+                                            p[_EPSUP + i], p[_K1 + i])
+        y[i], y[2 + i], y[4 + i], y[6 + i] = e_p, zeta, z, alpha
+
+
+def ppc(cfg, name: str = "ppc", funnel: str = "internal"):
     """Funnel, error transform and virtual control, (12)-(18), (26).
 
-    Inputs ``x_p, x_pd, x_pd_dot``; outputs ``e_p, rho, zeta, z, alpha``. The block's limits are
-    the funnel (13): an accepted sample with ``zeta`` outside ``(-eps_lo, eps_up)`` stops the run
-    with :class:`~memsgyro_ctrl.FunnelViolation`. Outside the funnel the transform is held at its
-    guard (``kernels.funnel.ZETA_GUARD``) so that a solver's trial stage stays finite.
+    Parameters
+    ----------
+    cfg : Config
+    name : str
+    funnel : {"internal", "input"}
+        ``"internal"``: the performance function (14) inside the block; inputs ``x_p, x_pd,
+        x_pd_dot``, outputs ``e_p, rho, zeta, z, alpha``. ``"input"``: ``rho, rho_dot`` are inputs
+        (from :func:`funnel`, as :func:`~memsgyro_ctrl.build_closed_loop` wires it, so that the
+        compiled engine tabulates the funnel as a function of time alone); outputs ``e_p, zeta, z,
+        alpha``.
+
+    The block's limits are the funnel (13): an accepted sample with ``zeta`` outside
+    ``(-eps_lo, eps_up)`` stops the run with :class:`~memsgyro_ctrl.FunnelViolation`. Outside the
+    funnel the transform is held at its guard (``kernels.funnel.ZETA_GUARD``) so that a solver's
+    trial stage stays finite.
     """
+    check_choice("funnel", funnel, ("internal", "input"))
+    if funnel == "input":
+        return toolbox_block(cfg, kind="ppc/funnel_input", names=NAMES, packer=pack, out=out_given_funnel,
+                             inputs=vec(X_P) + vec(X_PD) + vec(X_PD_DOT) + vec(RHO) + vec(RHO_DOT),
+                             outputs=vec(E_P) + vec(ZETA) + vec(Z) + vec(ALPHA), name=name, limits=funnel_limits)
     return toolbox_block(cfg, kind="ppc", names=NAMES, packer=pack, out=out,
                          inputs=vec(X_P) + vec(X_PD) + vec(X_PD_DOT),
                          outputs=vec(E_P) + vec(RHO) + vec(ZETA) + vec(Z) + vec(ALPHA), name=name,
                          limits=funnel_limits)
+
+
+FUNNEL_LAYOUT = ParamLayout(("l", 2), ("rho_0", 2), ("rho_inf", 2))
+_FL, _FRHO0, _FRHOINF = FUNNEL_LAYOUT.l, FUNNEL_LAYOUT.rho_0, FUNNEL_LAYOUT.rho_inf
+
+
+def pack_funnel(cfg) -> np.ndarray:
+    f = cfg.funnel
+    return FUNNEL_LAYOUT.pack({"l": f.l, "rho_0": f.rho_0, "rho_inf": f.rho_inf})
+
+
+@kernel
+def funnel_out(t, x, u, p, y):
+    """(14) on both axes: ``rho, rho'``."""
+    for i in range(2):
+        y[i], y[2 + i] = performance(t, p[_FRHO0 + i], p[_FRHOINF + i], p[_FL + i])
+
+
+@kernel
+def funnel_grid(t0, h, n, p, Y):
+    """``funnel_out`` on the grid ``t0 + i h`` (i < n), by the product recurrence of the exponential."""
+    for i in range(2):
+        performance_grid(t0, h, n, p[_FRHO0 + i], p[_FRHOINF + i], p[_FL + i], Y, i)
+
+
+def funnel(cfg, name: str = "funnel"):
+    """The performance function (14) as a block of time alone: outputs ``rho, rho_dot``; no inputs.
+
+    What :func:`ppc` with ``funnel="input"`` reads. The compiled engine evaluates it on the grid of
+    stage times, by the recurrence of :func:`funnel_grid`.
+    """
+    return toolbox_block(cfg, kind="funnel", names=("l", "rho_0", "rho_inf"), packer=pack_funnel, out=funnel_out,
+                         grid=funnel_grid, inputs=[], outputs=vec(RHO) + vec(RHO_DOT), name=name)
 
 
 MONITOR_LAYOUT = ParamLayout(("l", 2), ("rho_0", 2), ("rho_inf", 2), ("eps_up", 2), ("eps_lo", 2))

@@ -8,26 +8,30 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.quantizers import log_quantize, uniform_quantize
+from ..kernels.quantizers import TABLE_SIZE, log_quantize_table, log_table, uniform_quantize
 from ..signals import U_Q, U, vec
 from ._common import toolbox_block
 
 LOG_NAMES = ("u_min", "level_ratio", "levels")
-LOG_LAYOUT = ParamLayout(("u_min", 2), ("level_ratio", 2), ("levels", 1))
-_UMIN, _LR, _LEVELS = LOG_LAYOUT.u_min, LOG_LAYOUT.level_ratio, LOG_LAYOUT.levels
+#: ``table``: per axis, the cells' edges and levels (:func:`~memsgyro_ctrl.kernels.quantizers.log_table`),
+#: derived from ``u_min`` and ``level_ratio`` when the block is packed.
+LOG_LAYOUT = ParamLayout(("u_min", 2), ("level_ratio", 2), ("levels", 1), ("table", 2 * TABLE_SIZE))
+_UMIN, _LR, _LEVELS, _TAB = LOG_LAYOUT.u_min, LOG_LAYOUT.level_ratio, LOG_LAYOUT.levels, LOG_LAYOUT.table
 
 
 def pack_log(cfg) -> np.ndarray:
     q = cfg.quantizer
     return LOG_LAYOUT.pack({"u_min": q.u_min, "level_ratio": q.level_ratio,
-                            "levels": math.inf if q.levels is None else float(q.levels)})
+                            "levels": math.inf if q.levels is None else float(q.levels),
+                            "table": np.concatenate([log_table(q.u_min[i], q.level_ratio[i]) for i in range(2)])})
 
 
 @kernel
 def log_out(t, x, u, p, y):
-    """(5) on both axes (``levels = inf``: unbounded)."""
+    """(5) on both axes (``levels = inf``: unbounded), by the table of its cells (the same levels)."""
     for i in range(2):
-        y[i] = log_quantize(u[i], p[_UMIN + i], p[_LR + i], p[_LEVELS])
+        y[i] = log_quantize_table(u[i], p[_UMIN + i], p[_LR + i], p[_LEVELS],
+                                  p[_TAB + i * TABLE_SIZE:_TAB + (i + 1) * TABLE_SIZE])
 
 
 def log_quantizer(cfg, name: str = "quant"):

@@ -7,6 +7,7 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.reference import reference as _reference
+from ..kernels.reference import reference_grid
 from ..signals import X_PD, X_PD_DDOT, X_PD_DOT, vec
 from ._common import toolbox_block
 
@@ -27,7 +28,14 @@ def out(t, x, u, p, y):
         y[i], y[2 + i], y[4 + i] = a, b, c
 
 
+@kernel
+def grid(t0, h, n, p, Y):
+    """``out`` on the grid ``t0 + i h`` (i < n), by the rotation recurrence of each axis."""
+    for i in range(2):
+        reference_grid(t0, h, n, p[_AMP + i], p[_FREQ + i], Y, i)
+
+
 def reference(cfg, name: str = "ref"):
     """Reference (59) ``x_pd = amp sin(freq t)``: outputs ``x_pd``, ``x_pd_dot``, ``x_pd_ddot``; no inputs."""
-    return toolbox_block(cfg, kind="reference/sine", names=NAMES, packer=pack, out=out, inputs=[],
+    return toolbox_block(cfg, kind="reference/sine", names=NAMES, packer=pack, out=out, grid=grid, inputs=[],
                          outputs=vec(X_PD) + vec(X_PD_DOT) + vec(X_PD_DDOT), name=name)

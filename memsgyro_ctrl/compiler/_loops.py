@@ -8,6 +8,9 @@ every ``rhs``), ``capture`` (copy the held signals) and the sizes ``NX, NY, NU, 
   blocks' outputs always, the ``hold`` signals when ``sampled``).
 - at each sample instant, after the first stage: ``capture`` the held signals, then ``update`` the
   sampled memory (blocks with an ``update`` kernel) from the outputs and inputs at the instant.
+- the outputs of the blocks of time alone come from a table ``TB`` of their values on the grid of
+  stage times, ``t_k + i dt/2``, filled (``fill_time``) every ``CH`` steps: row ``ti`` at the first
+  stage, ``ti + 1`` at the two middle ones, ``ti + 2`` at the last.
 - ``check``: the status of an accepted point (non-finite state or signal, divergence, a limit).
 - ``run_one`` / ``run_metrics``: one scenario, recording every ``stride``-th point, or only the
   figures of merit; ``run_batch`` / ``run_batch_metrics``: over a leading batch axis on threads.
@@ -18,16 +21,18 @@ Status codes: 0 ok, 1 limit (funnel), 2 non-finite, 3 diverged. ``where`` is a s
 
 LOOPS = r'''
 @numba.njit(inline="always", **_JIT)
-def advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U):
+def advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U, TB, ti):
+    tm = ti + 1 if ti >= 0 else -1
+    te = ti + 2 if ti >= 0 else -1
     for j in range(NX):
         xs[j] = x[j] + 0.5 * dt * k1[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, True, sampled, hbuf)
+    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, True, sampled, hbuf, TB, tm)
     for j in range(NX):
         xs[j] = x[j] + 0.5 * dt * k2[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, True, sampled, hbuf)
+    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, True, sampled, hbuf, TB, tm)
     for j in range(NX):
         xs[j] = x[j] + dt * k3[j]
-    evaluate(t + dt, xs, P, uext, k4, Y, U, True, sampled, hbuf)
+    evaluate(t + dt, xs, P, uext, k4, Y, U, True, sampled, hbuf, TB, te)
     for j in range(NX):
         x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -65,28 +70,35 @@ def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
     return 0, 0, 0.0
 
 
-# Each loop allocates its scratch arrays itself, so that numba keeps them local to the loop.
+# Each loop keeps its scratch arrays (and a copy of the parameters) on its own stack: see _stack.py.
 @numba.njit(**_JIT)
-def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
             out_x, out_y, info):
-    x = x0.copy()
-    xs = np.empty(NX)
-    k1 = np.empty(NX)
-    k2 = np.empty(NX)
-    k3 = np.empty(NX)
-    k4 = np.empty(NX)
-    Y = np.zeros(NY)
-    U = np.zeros(NU)
-    hbuf = np.zeros(max(NH, 1))
-    xm = np.zeros(max(NM, 1))
+    x = stack_copy(x0, NX1)
+    P = stack_copy(P_in, NP1)
+    xs = stack_empty(NX1)
+    k1 = stack_empty(NX1)
+    k2 = stack_empty(NX1)
+    k3 = stack_empty(NX1)
+    k4 = stack_empty(NX1)
+    Y = stack_zeros(NY1)
+    U = stack_zeros(NU1)
+    hbuf = stack_zeros(NH1)
+    xm = stack_zeros(NM1)
+    TB = np.empty((2 * CH + 1, NT1))
     rec = 0
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf)
+        ti = 2 * (k % CH) if NT > 0 else -1
+        if NT > 0 and k % CH == 0:
+            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
+        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf, TB, ti)
         status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
         if status != 0 or k % stride == 0 or k == n_steps:
-            out_x[rec, :] = x
-            out_y[rec, :] = Y
+            for j in range(NX):
+                out_x[rec, j] = x[j]
+            for j in range(NY):
+                out_y[rec, j] = Y[j]
             rec += 1
         if status != 0:
             info[0] = status
@@ -100,25 +112,27 @@ def run_one(x0, P, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_l
         capture(Y, hbuf, sampled)
         if HAS_MEMORY:
             update(t, x, P, uext, Y, U, xm)
-        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
+        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U, TB, ti)
     info[0] = 0
     info[1] = -1
     info[5] = rec
 
 
 @numba.njit(**_JIT)
-def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
+def run_metrics(x0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
                 trans_idx, acc_idx, peak_idx, out):
-    x = x0.copy()
-    xs = np.empty(NX)
-    k1 = np.empty(NX)
-    k2 = np.empty(NX)
-    k3 = np.empty(NX)
-    k4 = np.empty(NX)
-    Y = np.zeros(NY)
-    U = np.zeros(NU)
-    hbuf = np.zeros(max(NH, 1))
-    xm = np.zeros(max(NM, 1))
+    x = stack_copy(x0, NX1)
+    P = stack_copy(P_in, NP1)
+    xs = stack_empty(NX1)
+    k1 = stack_empty(NX1)
+    k2 = stack_empty(NX1)
+    k3 = stack_empty(NX1)
+    k4 = stack_empty(NX1)
+    Y = stack_zeros(NY1)
+    U = stack_zeros(NU1)
+    hbuf = stack_zeros(NH1)
+    xm = stack_zeros(NM1)
+    TB = np.empty((2 * CH + 1, NT1))
     na = acc_idx.shape[0]
     nt = trans_idx.shape[0]
     nm = mon_idx.shape[0]
@@ -137,7 +151,10 @@ def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, m
     k_last = n_steps
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf)
+        ti = 2 * (k % CH) if NT > 0 else -1
+        if NT > 0 and k % CH == 0:
+            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
+        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf, TB, ti)
         steady = t >= t_from - 1e-12
         if steady:
             cnt += 1
@@ -172,7 +189,7 @@ def run_metrics(x0, P, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, m
         capture(Y, hbuf, sampled)
         if HAS_MEMORY:
             update(t, x, P, uext, Y, U, xm)
-        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U)
+        advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U, TB, ti)
     out[0] = status
     out[1] = k_last if status != 0 else -1
     out[2] = where
@@ -217,6 +234,7 @@ def rhs(t, x, P, uext):
     Y = np.zeros(NY)
     U = np.zeros(NU)
     hbuf = np.zeros(max(NH, 1))
-    evaluate(t, x, P, uext, dx, Y, U, False, False, hbuf)
+    TB = np.zeros((1, NT1))
+    evaluate(t, x, P, uext, dx, Y, U, False, False, hbuf, TB, -1)
     return dx, Y
 '''

@@ -39,6 +39,105 @@ def basis_sq_norm(x_p, x_v, centers, width):
     return s
 
 
+# ----------------------------------------------------------------------------- an even diagonal grid
+# The toolbox's default centres are c_j = (c0 + j d, c0 + j d): an even grid on the diagonal with one
+# width. Then, with m = (x_p + x_v)/2 and delta = x_p - x_v,
+#     ||x - c_j||^2 = delta^2/2 + 2 (c_j - m)^2,
+# so exp(-kappa ||x - c_j||^2) is a Gaussian in j: each term is the previous one times a ratio that
+# itself changes by the constant factor q = exp(-4 kappa d^2). Two exp per evaluation instead of n.
+# The sum starts at the largest term (the centre nearest m) and walks outwards, where every ratio is
+# below one: terms underflow to zero gracefully, nothing overflows. The direct sums above are the
+# reference (tests/test_kernels.py holds the two against each other).
+
+def diagonal_grid(centers, rtol: float = 1e-12):
+    """``(c0, d)`` when the centres are ``(c0 + j d, c0 + j d)`` for j = 0..n-1 (n >= 2), within
+    ``rtol`` of their magnitude (``numpy.linspace`` grids are), else None. Plain Python, for packers."""
+    c = np.asarray(centers, dtype=float).reshape(-1, 2)
+    n = c.shape[0]
+    if n < 2 or not np.array_equal(c[:, 0], c[:, 1]):
+        return None
+    c0 = float(c[0, 0])
+    d = float((c[-1, 0] - c[0, 0]) / (n - 1))
+    if d == 0.0 or not np.isfinite(d):
+        return None
+    scale = max(float(np.max(np.abs(c[:, 0]))), abs(d))
+    if np.max(np.abs(c[:, 0] - (c0 + d * np.arange(n)))) > rtol * scale:
+        return None
+    return c0, d
+
+
+@kernel
+def grid_ratio_step(kappa, d):
+    """``q = exp(-4 kappa d^2)``: how the ratio of neighbouring terms of the grid sum changes per node."""
+    return math.exp(-4.0 * kappa * d * d)
+
+
+@kernel
+def _grid_start(x_p, x_v, n, c0, d, kappa):
+    """The node nearest the peak, its term, and the ratio to its upper neighbour."""
+    m = 0.5 * (x_p + x_v)
+    delta = x_p - x_v
+    js = math.floor((m - c0) / d + 0.5)
+    if not js >= 0.0:  # also NaN: the sum's terms are then NaN, as the direct sum's
+        js = 0.0
+    if js > n - 1:
+        js = n - 1.0
+    us = c0 + js * d - m
+    base = math.exp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
+    r_up = math.exp(-2.0 * kappa * (2.0 * us * d + d * d)) if js < n - 1 else 0.0
+    return int(js), base, r_up, us
+
+
+@kernel
+def _grid_down(r_up, q, kappa, us, d):
+    """The ratio to the lower neighbour: ``q / r_up``, or its own exp when ``r_up`` underflowed."""
+    if r_up > 1e-290:
+        return q / r_up
+    return math.exp(-2.0 * kappa * (-2.0 * us * d + d * d))
+
+
+@kernel
+def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
+    """``sum_j exp(-kappa ||x - c_j||^2)`` over the grid ``c_j = (c0 + j d, c0 + j d)``, j < n,
+    with ``q = grid_ratio_step(kappa, d)``. With ``kappa = 2/b^2`` it is ``||h||^2`` of (11)."""
+    js, base, r_up, us = _grid_start(x_p, x_v, n, c0, d, kappa)
+    s = base
+    g = base
+    r = r_up
+    for _ in range(js + 1, n):
+        g *= r
+        s += g
+        r *= q
+    if js > 0:
+        r = _grid_down(r_up, q, kappa, us, d)
+        g = base
+        for _ in range(js):
+            g *= r
+            s += g
+            r *= q
+    return s
+
+
+@kernel
+def grid_basis(x_p, x_v, n, c0, d, kappa, q, h):
+    """The basis (11) ``h_j = exp(-kappa ||x - c_j||^2)`` (``kappa = 1/b^2``) on the grid, into ``h``."""
+    js, base, r_up, us = _grid_start(x_p, x_v, n, c0, d, kappa)
+    h[js] = base
+    g = base
+    r = r_up
+    for j in range(js + 1, n):
+        g *= r
+        h[j] = g
+        r *= q
+    if js > 0:
+        r = _grid_down(r_up, q, kappa, us, d)
+        g = base
+        for j in range(js - 1, -1, -1):
+            g *= r
+            h[j] = g
+            r *= q
+
+
 @kernel
 def mlp_output(W, hsq):
     """(22): ``F_hat = 0.5 W ||h||^2``."""

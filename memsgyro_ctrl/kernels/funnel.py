@@ -67,11 +67,33 @@ def virtual_control(z, xpd_dot, rho, rho_dot, e_p, k1):
 
 
 @kernel
-def ppc(t, x_p, x_pd, xpd_dot, rho_0, rho_inf, l, eps_lo, eps_up, k1):
-    """The PPC block on one axis: ``(e_p, rho, zeta, z, alpha)``, (12), (14), (18), (26)."""
-    rho, rho_dot = performance(t, rho_0, rho_inf, l)
+def ppc_in_funnel(x_p, x_pd, xpd_dot, rho, rho_dot, eps_lo, eps_up, k1):
+    """The PPC block on one axis given the funnel ``rho, rho'``: ``(e_p, zeta, z, alpha)``, (12), (18), (26)."""
     e_p = x_p - x_pd  # (12)
     zeta = e_p / rho
     z = transformed_error(zeta, eps_lo, eps_up)
     alpha = virtual_control(z, xpd_dot, rho, rho_dot, e_p, k1)
+    return e_p, zeta, z, alpha
+
+
+@kernel
+def ppc(t, x_p, x_pd, xpd_dot, rho_0, rho_inf, l, eps_lo, eps_up, k1):
+    """The PPC block on one axis: ``(e_p, rho, zeta, z, alpha)``, (12), (14), (18), (26)."""
+    rho, rho_dot = performance(t, rho_0, rho_inf, l)
+    e_p, zeta, z, alpha = ppc_in_funnel(x_p, x_pd, xpd_dot, rho, rho_dot, eps_lo, eps_up, k1)
     return e_p, rho, zeta, z, alpha
+
+
+@kernel
+def performance_grid(t0, h, n, rho_0, rho_inf, l, Y, col):
+    """(14) on the grid ``t0 + i h``, i < n: ``Y[i, col] = rho``, ``Y[i, col + 2] = rho'``, by the
+    product recurrence ``exp(-l (t + h)) = exp(-l t) exp(-l h)`` from ``exp(-l t0)``. Within rounding
+    of :func:`performance` (the error grows by about one rounding per step; the engine restarts every
+    chunk)."""
+    ex = math.exp(-l * t0)
+    step = math.exp(-l * h)
+    a = rho_0 - rho_inf
+    for i in range(n):
+        Y[i, col] = a * ex + rho_inf
+        Y[i, col + 2] = -l * a * ex
+        ex *= step

@@ -14,6 +14,20 @@ def disturbance(t, cos_amp, cos_freq, sin_amp, sin_freq):
 
 
 @kernel
+def disturbance_grid(t0, h, n, cos_amp, cos_freq, sin_amp, sin_freq, Y, col):
+    """(60) of one axis on the grid ``t0 + i h``, i < n, into ``Y[i, col]``: both sinusoids by
+    rotation recurrences from ``t0``. Within rounding of :func:`disturbance`."""
+    sa, ca = math.sin(cos_freq * t0), math.cos(cos_freq * t0)
+    sah, cah = math.sin(cos_freq * h), math.cos(cos_freq * h)
+    sb, cb = math.sin(sin_freq * t0), math.cos(sin_freq * t0)
+    sbh, cbh = math.sin(sin_freq * h), math.cos(sin_freq * h)
+    for i in range(n):
+        Y[i, col] = cos_amp * ca + sin_amp * sb
+        sa, ca = sa * cah + ca * sah, ca * cah - sa * sah
+        sb, cb = sb * cbh + cb * sbh, cb * cbh - sb * sbh
+
+
+@kernel
 def lumped_disturbance(x_p1, x_p2, x_v1, x_v2, K11, K12, K21, K22, D11, D12, D21, D22, Omega_z, xi1, xi2):
     """Lumped disturbance (2): ``F = -(D + 2 Omega) x_v - K x_p + xi``.
 

@@ -65,6 +65,71 @@ def log_quantize(u, u_min, level_ratio, levels):
     return q if u > 0 else -q
 
 
+# ----------------------------------------------------------------------------- the same levels by table
+#: Cells of (5) whose edges and levels :func:`log_table` tabulates per axis; above them the table
+#: quantizer falls back to :func:`log_quantize` (same result, by the logarithm).
+TABLE_CELLS = 128
+#: Length of one axis's table: edges of cells 1..T+1, levels 1..T, and two numbers of the guess.
+TABLE_SIZE = 2 * TABLE_CELLS + 3
+
+
+def log_table(u_min, level_ratio) -> "np.ndarray":
+    """The table of :func:`log_quantize_table` for one axis (plain Python, for packers).
+
+    ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, log2 of the edge of cell 1,
+    1/log2(1/d)]``. The edges and levels are computed by the kernels :func:`log_cell_lower` and
+    :func:`log_level` themselves, so the table quantizer compares against the very numbers the
+    logarithmic one does: the same cell, bit for bit.
+    """
+    import numpy as np
+
+    T = TABLE_CELLS
+    tab = np.empty(TABLE_SIZE)
+    for r in range(1, T + 2):
+        tab[r - 1] = log_cell_lower(float(r), float(u_min), float(level_ratio))
+    for r in range(1, T + 1):
+        tab[T + r] = log_level(float(r), float(u_min), float(level_ratio))
+    tab[2 * T + 1] = math.log2(tab[0])
+    tab[2 * T + 2] = 1.0 / -math.log2(level_ratio)
+    return tab
+
+
+@kernel
+def log_quantize_table(u, u_min, level_ratio, levels, tab):
+    """:func:`log_quantize` by a table of the cells' edges (:func:`log_table`): no ``log``, no ``pow``.
+
+    The cell is guessed from the float's binary exponent (``frexp``, and a chord of log2 on the
+    mantissa, within a cell or two) and settled by exact comparisons with the tabulated edges, the
+    same comparisons :func:`log_level_index` makes: the same level for every ``u``, including at the
+    cell edges. Above the table's cells (``|u|`` beyond cell ``TABLE_CELLS``, with more levels
+    than that) it defers to :func:`log_quantize`.
+    """
+    T = TABLE_CELLS
+    a = abs(u)
+    if not a > tab[0]:  # dead zone (and NaN, as log_quantize)
+        return 0.0
+    if a > tab[T]:  # above the tabulated cells
+        if levels <= T:
+            q = tab[T + int(levels)]
+            return q if u > 0 else -q
+        return log_quantize(u, u_min, level_ratio, levels)
+    m, e = math.frexp(a)  # a = m 2^e, m in [0.5, 1)
+    g = ((e - 2.0 + 2.0 * m) - tab[2 * T + 1]) * tab[2 * T + 2]
+    r = int(g) + 1
+    if r < 1:
+        r = 1
+    elif r > T:
+        r = T
+    while r > 1 and not a > tab[r - 1]:
+        r -= 1
+    while a > tab[r]:
+        r += 1
+    if r > levels:
+        r = int(levels)
+    q = tab[T + r]
+    return q if u > 0 else -q
+
+
 @kernel
 def uniform_quantize(u, step):
     """Mid-tread uniform quantizer, odd: ``sign(u) step floor(|u|/step + 1/2)``."""
