@@ -10,7 +10,7 @@ The whole public API is re-exported here::
     mg.metrics.transmissions(res), mg.metrics.steady_std(res, t_from=0.5)
 """
 
-from . import blocks, kernels, metrics, presets, signals
+from . import blocks, kernels, metrics, presets, rate, signals
 from .batch import BatchResult, simulate_batch
 from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
 from .compiler import CompiledDiagram, compile
@@ -34,7 +34,10 @@ from .params import (
     PhysicalGyro,
     PlantParams,
     QuantizerParams,
+    RateProfile,
+    ReadoutParams,
     ReferenceParams,
+    SensorParams,
     nondimensionalize,
 )
 from .result import SimulationResult
@@ -80,7 +83,10 @@ __all__ = [
     "PhysicalGyro",
     "PlantParams",
     "QuantizerParams",
+    "RateProfile",
+    "ReadoutParams",
     "ReferenceParams",
+    "SensorParams",
     "SimulationError",
     "SimulationResult",
     "SweepResult",
@@ -98,6 +104,7 @@ __all__ = [
     "nondimensionalize",
     "plotting",
     "presets",
+    "rate",
     "signals",
     "simulate",
     "simulate_batch",

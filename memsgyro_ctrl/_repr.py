@@ -71,6 +71,8 @@ _BLOCKS = (
     ("funnel", "funnel (13)-(14)"), ("dsc", "dynamic surface filter (27)"),
     ("estimator", "estimator (10) / (22)-(23)"), ("law", "control law (43)-(45)"),
     ("quantizer", "logarithmic quantizer (5)"),
+    ("rate", "angular rate Omega_z(t)"), ("sensor", "measurements (noise, ADC, delay)"),
+    ("readout", "rate readout"),
 )
 
 

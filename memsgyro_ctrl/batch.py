@@ -134,6 +134,17 @@ def _as_configs(cfgs) -> list:
                 f"the same as every configuration of the batch (cfgs[0].n_nodes = {n0})",
                 hint="A batch runs one structure: group configurations by n_nodes and run one batch per group.",
             )
+    from .closed_loop import loop_structure
+
+    s0 = loop_structure(out[0])
+    for k, c in enumerate(out):
+        if loop_structure(c) != s0:
+            raise ValidationError(
+                f"cfgs[{k}]", c.name, "a configuration with the blocks of cfgs[0]: the same time-varying rate "
+                f"(or not), sensor stages and readout (cfgs[0]: {s0}, this one: {loop_structure(c)})",
+                hint="A batch runs one structure: a rate_profile other than 'constant', noise_std_p/v > 0, adc_bits "
+                     "and compute_delay, and readout each add a block. A step of rate_amp=0 runs a constant rate "
+                     "on the profile's structure.")
     return out
 
 

@@ -35,7 +35,8 @@ from .signals import (
     vec,
 )
 
-__all__ = ["CONTROLLERS", "ESTIMATORS", "QUANTIZERS", "build_closed_loop", "closed_loop_outputs", "initial_state"]
+__all__ = ["CONTROLLERS", "ESTIMATORS", "QUANTIZERS", "build_closed_loop", "closed_loop_outputs", "initial_state",
+           "loop_structure"]
 
 CONTROLLERS = ("ppc", "backstepping")
 ESTIMATORS = ("mlp", "rbf")
@@ -76,8 +77,60 @@ def closed_loop_outputs(controller: str, estimator: str = "mlp") -> list[str]:
     return [s for n in names for s in vec(n)]
 
 
+def loop_structure(cfg: Config) -> tuple:
+    """What of a configuration changes the blocks of its loop (and so the compiled structure).
+
+    ``(time-varying rate, sensor stages, readout)``: the rate-profile block when
+    ``rate_profile != "constant"``, the sensor stages switched on (``SensorParams.stages``), the
+    rate readout when ``readout=True``. The paper's configuration gives ``(False, (), False)``.
+    """
+    return (cfg.rate.time_varying, cfg.sensor.stages, cfg.readout.enabled)
+
+
+def _rate_source(cfg: Config, rate):
+    """The block that makes ``Omega_z(t)``, or None for the gyroscope's constant rate."""
+    if rate is None:
+        rate = "profile" if cfg.rate.time_varying else "constant"
+    if _is_block(rate):
+        if "Omega_z" not in rate.output_labels:
+            raise ValidationError("rate", rate.name, "a block with an output 'Omega_z' (or 'constant', 'profile', None)")
+        return rate
+    check_choice("rate", rate, ("constant", "profile", None))
+    if rate == "constant":
+        if cfg.rate.time_varying:
+            raise ValidationError("rate", rate, "'profile' or None for a configuration whose rate varies in time "
+                                  f"(rate_profile = {cfg.rate.kind!r})",
+                                  hint="rate='constant' would leave the configured profile out of the loop.")
+        return None
+    return blocks.rate_profile(cfg)
+
+
+def _wire(syslist, stages) -> list:
+    """Connections by signal name, except that every block after the sensors reads their last stage.
+
+    Each input is connected to the output of the same name; the measurements ``x_p, x_v`` that the
+    controller, the estimator and the readout read come from the last sensor stage instead of the
+    gyroscope (the stages themselves are chained by name).
+    """
+    from .blocks.sensors import MEASURED
+
+    last = stages[-1]
+    owner = {}
+    for b in syslist:
+        for o in b.output_labels:
+            owner.setdefault(o, b)
+    conns = []
+    for b in syslist:
+        for s in b.input_labels:
+            if b not in stages and s in MEASURED:
+                conns.append([f"{b.name}.{s}", f"{last.name}.{last.output_labels[MEASURED.index(s)]}"])
+            elif s in owner:
+                conns.append([f"{b.name}.{s}", f"{owner[s].name}.{s}"])
+    return conns
+
+
 def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer="log",
-                      name: str | None = None) -> ct.InterconnectedSystem:
+                      name: str | None = None, *, rate=None, readout=None) -> ct.InterconnectedSystem:
     """The paper's closed loop, or one of its comparison loops, as an ``InterconnectedSystem``.
 
     Parameters
@@ -94,12 +147,25 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     quantizer : {"log", "uniform", None} or block
         Logarithmic (5), uniform, or none (the loop free of the LQ); or a block from ``u`` to ``u_q``.
     name : str, optional
+    rate : {None, "constant", "profile"} or block
+        Where ``Omega_z`` comes from. None (default): the configuration says (the gyroscope's
+        constant ``Omega_z``, the paper's loop, unless ``rate_profile`` is not ``"constant"``, then
+        ``"profile"``); ``"profile"``: a ``blocks.rate_profile`` block feeds the gyroscope's
+        Coriolis term (``blocks.gyroscope(cfg, rate="input")``); a block of your own with an output
+        ``Omega_z`` (no inputs needed) in its place.
+    readout : bool, optional
+        Add the force-rebalance readout ``blocks.rate_readout`` (outputs ``Omega_z_hat`` ...).
+        Default: the configuration's ``readout``.
 
     Returns
     -------
     control.InterconnectedSystem
         No external inputs; outputs every signal of the blocks (:func:`closed_loop_outputs` for
         the built-in ones). Its initial state is :func:`initial_state`.
+        The sensor stages the configuration switches on (``noise_std_p/v > 0``, ``adc_bits``,
+        ``compute_delay``: ``blocks.measurement_noise``, ``adc``, ``compute_delay``) sit between the
+        gyroscope and every block that reads ``x_p, x_v``, in that order (``docs/rate.md``); the
+        gyroscope's own ``x_p, x_v`` stay the signals of those names.
 
     Notes
     -----
@@ -134,7 +200,12 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     _check_structure(controller, estimator, quantizer)
     if quantizer == "none":
         quantizer = None
-    gyro = blocks.gyroscope(cfg)
+    if readout is None:
+        readout = cfg.readout.enabled
+    elif not isinstance(readout, (bool, np.bool_)):
+        raise ValidationError("readout", readout, "True, False or None (the configuration's readout)")
+    rate_src = _rate_source(cfg, rate)
+    gyro = blocks.gyroscope(cfg) if rate_src is None else blocks.gyroscope(cfg, rate="input")
     ref = blocks.reference(cfg)
     if _is_block(estimator):
         est = estimator
@@ -150,12 +221,24 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     else:
         law = controller if _is_block(controller) else blocks.ppc_law(cfg)
         syslist = [gyro, ref, blocks.ppc(cfg), blocks.dsc_filter(cfg), est, law, quant]
+    from .blocks.sensors import MEASURED, STAGES
+
+    stages, inputs = [], MEASURED
+    for st in cfg.sensor.stages:
+        stages.append(STAGES[st](cfg, inputs=inputs))
+        inputs = stages[-1].output_labels
+    syslist[1:1] = stages
+    if rate_src is not None:
+        syslist.insert(1, rate_src)
+    if readout:
+        syslist.append(blocks.rate_readout(cfg))
     names = {}
     for b in syslist:
         if b.name in names:
             raise ValidationError(f"block '{b.name}'", b.name, "a name no other block of the loop has",
                                   hint="Give the block another name= (the toolbox's blocks are named "
-                                       "gyro, ref, ppc, dsc, est, law, quant and funnel).")
+                                       "gyro, ref, ppc, dsc, est, law, quant and funnel; rate, noise, adc, "
+                                       "delay and readout).")
         names[b.name] = b
     from .compiler import check_shared_params
 
@@ -166,7 +249,8 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     c, e, q = structure_label(controller, estimator, quantizer)
     sysname = name or f"{c}_{e}_{q or 'noq'}"
     # connections=None: every input is connected to the output of the same name.
-    return ct.interconnect(syslist, inplist=[], outlist=outs, outputs=outs, name=sysname)
+    conns = _wire(syslist, stages) if stages else None
+    return ct.interconnect(syslist, connections=conns, inplist=[], outlist=outs, outputs=outs, name=sysname)
 
 
 def initial_state(cfg: Config | None, sys: ct.InterconnectedSystem, t0: float = 0.0, params: dict | None = None,

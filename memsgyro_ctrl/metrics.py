@@ -1,7 +1,9 @@
-"""Figures of merit of a run: data size, accuracy, funnel margin, transient.
+"""Figures of merit of a run: data size, accuracy, funnel margin, transient; the rate output.
 
-Each function takes a :class:`~memsgyro_ctrl.SimulationResult` and returns one value per
-axis as a ``(2,)`` array (column 0 drive, column 1 sense).
+Each function of the loop takes a :class:`~memsgyro_ctrl.SimulationResult` and returns one value
+per axis as a ``(2,)`` array (column 0 drive, column 1 sense). The rate sensor's figures
+(:func:`rate_estimate`, :func:`scale_factor`, :func:`allan_deviation` ...) are those of
+:mod:`memsgyro_ctrl.rate`, re-exported here.
 """
 
 from __future__ import annotations
@@ -11,18 +13,38 @@ import math
 import numpy as np
 
 from .errors import ValidationError
+from .rate import (
+    allan_deviation,
+    bandwidth,
+    fit_scale_factor,
+    rate_budget,
+    rate_estimate,
+    rate_output,
+    resolution,
+    scale_factor,
+    zero_rate_output,
+)
 
 __all__ = [
+    "allan_deviation",
+    "bandwidth",
     "bits_per_sample",
     "distinct_levels",
+    "fit_scale_factor",
     "funnel_margin",
     "overshoot",
     "peak_error",
+    "rate_budget",
+    "rate_estimate",
+    "rate_output",
+    "resolution",
+    "scale_factor",
     "settling_time",
     "steady_max",
     "steady_std",
     "summary",
     "transmissions",
+    "zero_rate_output",
 ]
 
 

@@ -33,7 +33,11 @@ __all__ = [
     "PhysicalGyro",
     "PlantParams",
     "QuantizerParams",
+    "RATE_PROFILES",
+    "RateProfile",
+    "ReadoutParams",
     "ReferenceParams",
+    "SensorParams",
     "default_centers",
     "nondimensionalize",
 ]
@@ -395,6 +399,130 @@ class LawParams(_Group):
             raise ValidationError(f"{o}.gain_mode", self.gain_mode, f"one of {GAIN_MODES}")
 
 
+# ----------------------------------------------------------------------------- beyond the paper: the rate
+#: The kinds of angular-rate profile :class:`RateProfile` offers.
+RATE_PROFILES = ("constant", "step", "ramp", "sine")
+
+#: Largest seed of the measurement noise (seeds are carried in the kernels' float64 parameter vector).
+MAX_SEED = 2**53
+
+
+def _flag(owner: str, name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValidationError(f"{owner}.{name}", value, "True or False")
+    return bool(value)
+
+
+@dataclass(frozen=True)
+class RateProfile(_Group):
+    """The angular rate as a function of time: ``Omega_z(t) = Omega_z + r(t)``.
+
+    ``Omega_z`` is the plant's (:class:`PlantParams`), the rate before ``t0``; ``r(t)`` is
+    ``0`` (``kind="constant"``, the paper's setting), a step ``amp H(t - t0)``, a ramp
+    ``slope max(t - t0, 0)`` or a sine ``amp sin(freq (t - t0)) H(t - t0)`` (``freq`` in rad/s,
+    as the reference's and the disturbance's). Nondimensional rate units, as ``Omega_z``.
+    """
+
+    kind: str = "constant"
+    amp: float = 0.0
+    t0: float = 0.0
+    slope: float = 0.0
+    freq: float = 1.0
+
+    def __post_init__(self):
+        o = "RateProfile"
+        if not isinstance(self.kind, str) or self.kind not in RATE_PROFILES:
+            raise ValidationError(f"{o}.kind", self.kind, f"one of {RATE_PROFILES}")
+        for n in ("amp", "t0", "slope", "freq"):
+            object.__setattr__(self, n, _finite_float(o, n, getattr(self, n)))
+        if not self.t0 >= 0:
+            raise ValidationError(f"{o}.t0", self.t0, ">= 0 (s)")
+        if not self.freq > 0:
+            raise ValidationError(f"{o}.freq", self.freq, "> 0 (rad/s)")
+
+    @property
+    def time_varying(self) -> bool:
+        """The rate is not the plant's constant ``Omega_z`` (the diagram has a rate-profile block)."""
+        return self.kind != "constant"
+
+
+@dataclass(frozen=True)
+class SensorParams(_Group):
+    """The measurements as a digital implementation sees them (``docs/rate.md``).
+
+    Each stage is a block between the gyroscope's ``x_p, x_v`` and the controller, present when
+    switched on: measurement noise (``noise_std_p`` or ``noise_std_v`` > 0: white Gaussian, one
+    draw per sample, reproducible from ``noise_seed``), an ADC (``adc_bits`` not None: a mid-tread
+    converter of ``adc_bits`` bits over ``[-adc_fs, adc_fs)`` on each measurement) and a one-sample
+    computation delay (``compute_delay``). Per-axis pairs, as everywhere.
+    """
+
+    noise_std_p: Any = (0.0, 0.0)
+    noise_std_v: Any = (0.0, 0.0)
+    noise_seed: int = 0
+    adc_bits: int | None = None
+    adc_fs_p: Any = (2.0, 2.0)
+    adc_fs_v: Any = (150.0, 150.0)
+    compute_delay: bool = False
+
+    def __post_init__(self):
+        o = "SensorParams"
+        object.__setattr__(self, "noise_std_p", _pair(o, "noise_std_p", self.noise_std_p, nonneg=True))
+        object.__setattr__(self, "noise_std_v", _pair(o, "noise_std_v", self.noise_std_v, nonneg=True))
+        object.__setattr__(self, "noise_seed", _whole(o, "noise_seed", self.noise_seed, 0, MAX_SEED))
+        if self.adc_bits is not None:
+            object.__setattr__(self, "adc_bits", _whole(o, "adc_bits", self.adc_bits, 1, 48,
+                                                        extra=", or None for no ADC"))
+        object.__setattr__(self, "adc_fs_p", _pair(o, "adc_fs_p", self.adc_fs_p, positive=True))
+        object.__setattr__(self, "adc_fs_v", _pair(o, "adc_fs_v", self.adc_fs_v, positive=True))
+        object.__setattr__(self, "compute_delay", _flag(o, "compute_delay", self.compute_delay))
+
+    @property
+    def noise(self) -> bool:
+        """Measurement noise is on (a standard deviation > 0)."""
+        return any(v > 0 for v in self.noise_std_p + self.noise_std_v)
+
+    @property
+    def adc(self) -> bool:
+        """The ADC is on."""
+        return self.adc_bits is not None
+
+    @property
+    def stages(self) -> tuple:
+        """The sensor stages that are on, in the order of the signal path."""
+        return tuple(n for n, on in (("noise", self.noise), ("adc", self.adc), ("delay", self.compute_delay)) if on)
+
+
+@dataclass(frozen=True)
+class ReadoutParams(_Group):
+    """The force-rebalance rate readout (``docs/rate.md``).
+
+    ``enabled`` puts the readout block in the loop of :func:`~memsgyro_ctrl.build_closed_loop`;
+    ``tau`` is the time constant (s) of each of the four first-order sections of its low-pass
+    filter (bandwidth ``0.435/tau`` rad/s); the filter's inputs are zero before ``t_on`` (s), so
+    the initial transient of the loop does not enter the estimate; ``d12`` is the in-phase
+    coefficient's offset subtracted before halving, the damping coupling ``D_12`` (None: the
+    plant's ``D[1][0]``; 0 gives the uncalibrated output).
+    """
+
+    enabled: bool = False
+    tau: float = 1.0
+    t_on: float = 0.5
+    d12: float | None = None
+
+    def __post_init__(self):
+        o = "ReadoutParams"
+        object.__setattr__(self, "enabled", _flag(o, "enabled", self.enabled))
+        object.__setattr__(self, "tau", _finite_float(o, "tau", self.tau))
+        if not self.tau > 0:
+            raise ValidationError(f"{o}.tau", self.tau, "> 0 (s)")
+        object.__setattr__(self, "t_on", _finite_float(o, "t_on", self.t_on))
+        if not self.t_on >= 0:
+            raise ValidationError(f"{o}.t_on", self.t_on, ">= 0 (s)")
+        if self.d12 is not None:
+            object.__setattr__(self, "d12", _finite_float(o, "d12", self.d12))
+
+
 # ----------------------------------------------------------------------------- config
 _GROUPS = {
     "plant": PlantParams,
@@ -405,6 +533,9 @@ _GROUPS = {
     "estimator": EstimatorParams,
     "dsc": DSCParams,
     "law": LawParams,
+    "rate": RateProfile,
+    "sensor": SensorParams,
+    "readout": ReadoutParams,
 }
 
 # flat name -> (group, field). The paper's symbols spelled out (ARCHITECTURE.md), plus the
@@ -425,6 +556,14 @@ FLAT_NAMES: dict[str, tuple[str, str]] = {
     "ref_amp": ("reference", "amp"), "ref_freq": ("reference", "freq"),
     "dist_cos_amp": ("disturbance", "cos_amp"), "dist_cos_freq": ("disturbance", "cos_freq"),
     "dist_sin_amp": ("disturbance", "sin_amp"), "dist_sin_freq": ("disturbance", "sin_freq"),
+    # beyond the paper: the rate as an input and an output, the measurements of a digital implementation
+    "rate_profile": ("rate", "kind"), "rate_amp": ("rate", "amp"), "rate_t0": ("rate", "t0"),
+    "rate_slope": ("rate", "slope"), "rate_freq": ("rate", "freq"),
+    "noise_std_p": ("sensor", "noise_std_p"), "noise_std_v": ("sensor", "noise_std_v"),
+    "noise_seed": ("sensor", "noise_seed"), "adc_bits": ("sensor", "adc_bits"), "adc_fs_p": ("sensor", "adc_fs_p"),
+    "adc_fs_v": ("sensor", "adc_fs_v"), "compute_delay": ("sensor", "compute_delay"),
+    "readout": ("readout", "enabled"), "readout_tau": ("readout", "tau"), "readout_t_on": ("readout", "t_on"),
+    "readout_d12": ("readout", "d12"),
 }
 
 
@@ -444,6 +583,9 @@ class Config:
     estimator: EstimatorParams = field(default_factory=EstimatorParams)
     dsc: DSCParams = field(default_factory=DSCParams)
     law: LawParams = field(default_factory=LawParams)
+    rate: RateProfile = field(default_factory=RateProfile)
+    sensor: SensorParams = field(default_factory=SensorParams)
+    readout: ReadoutParams = field(default_factory=ReadoutParams)
     name: str = "custom"
 
     def __post_init__(self):

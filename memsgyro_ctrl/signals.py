@@ -31,6 +31,15 @@ F_HAT = "F_hat"  # estimate of F, (22) or (10)
 H_SQ = "h_sq"  # ||h(x)||^2 of the basis (11), an output of the MLP estimator
 U = "u"  # control (45), before the quantizer
 U_Q = "u_q"  # quantized control Q(u), (5)
+# beyond the paper: the rate as an input and an output, the measurements of a digital implementation
+OMEGA_Z = "Omega_z"  # angular rate Omega_z(t), an input of the gyroscope when it varies in time
+OMEGA_Z_HAT = "Omega_z_hat"  # the rate readout's estimate of Omega_z
+RATE_INPHASE = "rate_inphase"  # the readout's coefficient of x_v[0] in Q(u_2): D_12 + 2 Omega_z (+ the loop's)
+QUADRATURE = "quadrature"  # the readout's coefficient of x_p[0] in Q(u_2): K_12 (+ the loop's)
+RATE_OFFSET = "rate_offset"  # the readout's constant term of Q(u_2)
+X_P_NOISY, X_V_NOISY = "x_p_noisy", "x_v_noisy"  # measurements with noise
+X_P_ADC, X_V_ADC = "x_p_adc", "x_v_adc"  # measurements through the ADC
+X_P_DELAYED, X_V_DELAYED = "x_p_delayed", "x_v_delayed"  # measurements one sample late
 
 SIGNAL_DOC = {
     X_P: "displacement x_p (plant output)",
@@ -54,6 +63,14 @@ SIGNAL_DOC = {
     H_SQ: "||h(x)||^2 of the Gaussian basis (11)",
     U: "control u (45)",
     U_Q: "quantized control Q(u) (5)",
+    OMEGA_Z: "angular rate Omega_z(t) (rate profile)",
+    OMEGA_Z_HAT: "rate estimate of the force-rebalance readout",
+    RATE_INPHASE: "readout: coefficient of x_v[0] in Q(u_2), D_12 + 2 Omega_z",
+    QUADRATURE: "readout: coefficient of x_p[0] in Q(u_2), the quadrature K_12",
+    RATE_OFFSET: "readout: constant term of Q(u_2)",
+    X_P_NOISY: "measured x_p with noise", X_V_NOISY: "measured x_v with noise",
+    X_P_ADC: "measured x_p through the ADC", X_V_ADC: "measured x_v through the ADC",
+    X_P_DELAYED: "measured x_p one sample late", X_V_DELAYED: "measured x_v one sample late",
 }
 
 

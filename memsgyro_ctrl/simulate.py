@@ -9,7 +9,7 @@ import time as _time
 import control as ct
 import numpy as np
 
-from .closed_loop import _check_structure, build_closed_loop, initial_state, structure_label
+from .closed_loop import _check_structure, build_closed_loop, initial_state, loop_structure, structure_label
 from .compiler import CompiledDiagram
 from .compiler import compile as compile_diagram
 from .errors import DivergenceError, FunnelViolation, NonFiniteStateError, SimulationError, ValidationError
@@ -71,11 +71,13 @@ _STRUCTURES: dict[tuple, CompiledDiagram] = {}
 def structure_diagram(cfg: Config, controller="ppc", estimator="mlp", quantizer="log", hold=None) -> CompiledDiagram:
     """The compiled diagram of a built-in structure (or one with a user's block in it) for ``cfg``.
 
-    Built-in structures are compiled once per structure (and ``n_nodes``); a parameter change only
+    Built-in structures are compiled once per structure (and ``n_nodes``, and the blocks the
+    configuration adds: :func:`~memsgyro_ctrl.closed_loop.loop_structure`); a parameter change only
     repacks the parameter vector (:meth:`CompiledDiagram.pack_config`).
     """
     named = all(not isinstance(v, ct.NonlinearIOSystem) for v in (controller, estimator, quantizer))
-    key = (controller, estimator, quantizer, cfg.estimator.n_nodes, None if hold is None else tuple(hold))
+    key = (controller, estimator, quantizer, cfg.estimator.n_nodes, None if hold is None else tuple(hold),
+           loop_structure(cfg))
     if named and key in _STRUCTURES:
         return _STRUCTURES[key]
     cd = compile_diagram(build_closed_loop(cfg, controller, estimator, quantizer), hold=hold)

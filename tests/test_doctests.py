@@ -6,7 +6,8 @@ import importlib
 import pytest
 
 MODULES = ["memsgyro_ctrl.params", "memsgyro_ctrl.presets", "memsgyro_ctrl.closed_loop", "memsgyro_ctrl.simulate",
-           "memsgyro_ctrl.kernel_block", "memsgyro_ctrl.compiler", "memsgyro_ctrl.result"]
+           "memsgyro_ctrl.kernel_block", "memsgyro_ctrl.compiler", "memsgyro_ctrl.result",
+           "memsgyro_ctrl.rate", "memsgyro_ctrl.blocks.rate", "memsgyro_ctrl.blocks.sensors"]
 
 
 @pytest.mark.parametrize("name", MODULES)

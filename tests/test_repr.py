@@ -29,7 +29,8 @@ def test_config_html_lists_every_parameter_once_grouped_by_block(paper):
     names = [r[0] for r in rows if len(r) > 1]
     assert sorted(n for n in names if n in FLAT_NAMES) == sorted(FLAT_NAMES)
     blocks = [r[0].split(":")[0] for r in rows[1:] if len(r) == 1]
-    assert blocks == ["plant", "disturbance", "reference", "funnel", "dsc", "estimator", "law", "quantizer"]
+    assert blocks == ["plant", "disturbance", "reference", "funnel", "dsc", "estimator", "law", "quantizer", "rate",
+                      "sensor", "readout"]
     by_name = {r[0]: r[1:] for r in rows if len(r) > 1}
     assert by_name["k2"] == ["80", "150"] and by_name["rho_inf"] == ["0.15", "0.1"]  # pairs: drive, sense
     assert by_name["levels"] == ["95"]

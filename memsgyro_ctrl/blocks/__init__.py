@@ -13,19 +13,26 @@ from .gyroscope import gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
 from .ppc import funnel_monitor, ppc
 from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
+from .rate import rate_profile, rate_readout
 from .reference import reference
+from .sensors import adc, compute_delay, measurement_noise
 
 __all__ = [
+    "adc",
     "backstepping",
+    "compute_delay",
     "dsc_filter",
     "funnel_monitor",
     "gyroscope",
     "gyroscope_linear",
     "log_quantizer",
+    "measurement_noise",
     "mlp_estimator",
     "no_quantizer",
     "ppc",
     "ppc_law",
+    "rate_profile",
+    "rate_readout",
     "rbf_estimator",
     "reference",
     "uniform_quantizer",

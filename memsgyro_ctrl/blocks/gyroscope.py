@@ -9,7 +9,7 @@ from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.plant import disturbance as _xi
 from ..kernels.plant import lumped_disturbance, velocity_rate
-from ..signals import U_Q, X_P, X_V, XI, F, vec
+from ..signals import OMEGA_Z, U_Q, X_P, X_V, XI, F, vec
 from ._common import check_choice, toolbox_block
 
 #: Flat names the gyroscope reads (plant (2)-(3) and disturbance (60)).
@@ -76,7 +76,42 @@ def out_none(t, x, u, p, y):
     y[4], y[5] = F1, F2
 
 
-def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro"):
+# ----------------------------------------------------------------------------- Omega_z(t) as an input
+@kernel
+def _lumped_rate(x, p, om, xi0, xi1):
+    return lumped_disturbance(x[0], x[1], x[2], x[3], p[_K], p[_K + 1], p[_K + 2], p[_K + 3], p[_D], p[_D + 1],
+                              p[_D + 2], p[_D + 3], om, xi0, xi1)  # (2) with the rate of this instant
+
+
+@kernel
+def out_internal_rate(t, x, u, p, y):
+    """``out_internal`` with the rate an input ``Omega_z`` (u[2])."""
+    xi0, xi1 = _xi_internal(t, p)
+    F1, F2 = _lumped_rate(x, p, u[2], xi0, xi1)
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5], y[6], y[7] = F1, F2, xi0, xi1
+
+
+@kernel
+def out_input_rate(t, x, u, p, y):
+    """``out_input`` with the rate an input ``Omega_z`` (u[4])."""
+    F1, F2 = _lumped_rate(x, p, u[4], u[2], u[3])
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5] = F1, F2
+
+
+@kernel
+def out_none_rate(t, x, u, p, y):
+    """``out_none`` with the rate an input ``Omega_z`` (u[2])."""
+    F1, F2 = _lumped_rate(x, p, u[2], 0.0, 0.0)
+    y[0], y[1], y[2], y[3] = x[0], x[1], x[2], x[3]
+    y[4], y[5] = F1, F2
+
+
+_RATE_INPUT = {"internal": out_internal_rate, "input": out_input_rate, "none": out_none_rate}
+
+
+def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro", rate: str = "internal"):
     """The MEMS gyroscope (4): ``x_p' = x_v``, ``x_v' = Q(u) + F`` with F of (2).
 
     Parameters
@@ -87,22 +122,32 @@ def gyroscope(cfg, disturbance: str = "internal", name: str = "gyro"):
         ``"input"``: xi is an input signal ``xi[0], xi[1]`` (for linearisation and custom
         disturbances); ``"none"``: xi = 0.
     name : str
+    rate : {"internal", "input"}
+        ``"internal"``: the constant ``Omega_z`` of the configuration (the paper's setting);
+        ``"input"``: the rate is an input signal ``Omega_z`` (after ``u_q`` and ``xi``), which the
+        Coriolis term of (2) uses at every instant: wire a ``blocks.rate_profile`` or a block of your
+        own with an output ``Omega_z`` to it.
 
     Returns
     -------
     KernelBlock
-        States ``x_p[0..1], x_v[0..1]`` (initial value ``x_p0, x_v0``); inputs ``u_q`` (and ``xi``);
-        outputs ``x_p, x_v``, the lumped disturbance ``F`` (2) and, with the internal disturbance,
-        ``xi`` (60). The output depends on the state only (and on ``xi`` when it is an input).
+        States ``x_p[0..1], x_v[0..1]`` (initial value ``x_p0, x_v0``); inputs ``u_q`` (and ``xi``,
+        and ``Omega_z``); outputs ``x_p, x_v``, the lumped disturbance ``F`` (2) and, with the internal
+        disturbance, ``xi`` (60). The output depends on the state only (and on ``xi`` and ``Omega_z``
+        when they are inputs).
     """
     check_choice("disturbance", disturbance, ("internal", "input", "none"))
+    check_choice("rate", rate, ("internal", "input"))
     if disturbance == "internal":
         out, rhs, inputs, outputs, ft = out_internal, plant_rhs, vec(U_Q), vec(X_P) + vec(X_V) + vec(F) + vec(XI), ()
     elif disturbance == "input":
         out, rhs, inputs, outputs, ft = out_input, plant_rhs, vec(U_Q) + vec(XI), vec(X_P) + vec(X_V) + vec(F), vec(XI)
     else:
         out, rhs, inputs, outputs, ft = out_none, plant_rhs, vec(U_Q), vec(X_P) + vec(X_V) + vec(F), ()
-    return toolbox_block(cfg, kind=f"gyroscope/{disturbance}", names=NAMES, packer=pack, out=out, rhs=rhs,
+    kind = f"gyroscope/{disturbance}"
+    if rate == "input":
+        out, inputs, ft, kind = _RATE_INPUT[disturbance], inputs + [OMEGA_Z], list(ft) + [OMEGA_Z], kind + "/rate_input"
+    return toolbox_block(cfg, kind=kind, names=NAMES, packer=pack, out=out, rhs=rhs,
                          inputs=inputs, outputs=outputs, states=vec(X_P) + vec(X_V), name=name, feedthrough=ft,
                          x0_of=x0_of)
 

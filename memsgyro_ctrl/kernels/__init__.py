@@ -4,6 +4,6 @@ One module per block. The blocks (:mod:`memsgyro_ctrl.blocks`) call them from th
 so python-control and the compiled diagram (:mod:`memsgyro_ctrl.compiler`) run the same functions.
 """
 
-from . import dsc, estimators, funnel, law, plant, quantizers, reference
+from . import dsc, estimators, funnel, law, plant, quantizers, rate, reference, sensors
 
-__all__ = ["dsc", "estimators", "funnel", "law", "plant", "quantizers", "reference"]
+__all__ = ["dsc", "estimators", "funnel", "law", "plant", "quantizers", "rate", "reference", "sensors"]
