@@ -23,6 +23,7 @@ OUTPUTS = {
     "quantizer_table2.py": ["table2.csv"],
     "estimators_table3.py": ["table3.csv", "table3.png", "table3.svg"],
     "parameter_audit.py": ["parameter_audit.png", "parameter_audit.svg"],
+    "rate_readout.py": ["rate_readout.csv", "rate_readout.png"],
 }
 
 
@@ -46,8 +47,17 @@ def _check_analysis(stdout: str) -> None:
     assert (lo, hi) == pytest.approx((1 - 0.1 / 1.9, 1 + 0.1 / 1.9), rel=1e-12)
 
 
+def _check_rate(stdout: str) -> None:
+    """The readout within 2 % of each constant rate after the zero-rate output; the zero-rate output's
+    terms add up; the bandwidth near its filter's."""
+    assert _numbers(_line(stdout, "largest error after the zero-rate output"))[0] < 2.0
+    assert abs(_numbers(_line(stdout, "zero-rate output, uncalibrated").split("unexplained")[1])[0]) < 1e-6
+    bw, _, _, filt = _numbers(_line(stdout, "bandwidth from a rate step"))[:4]
+    assert bw == pytest.approx(filt, rel=0.1)
+
+
 #: A number each script prints that would be wrong if the code were wrong.
-CHECKS = {"analysis_frequency.py": _check_analysis}
+CHECKS = {"analysis_frequency.py": _check_analysis, "rate_readout.py": _check_rate}
 
 
 def _env():
