@@ -188,6 +188,12 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
                                          |  +-- est <--- x_p, x_v -----------------+
                                          +---- x_p, x_v -----------------------------+
 
+        beyond the paper, each when the configuration (or rate=, readout=) asks for it
+
+          rate --Omega_z(t)--> gyro
+          gyro --x_p, x_v--> noise --> adc --> delay --measured x_p, x_v--> ppc, est, law, readout
+          quant --u_q[1]--> readout --> Omega_z_hat, rate_inphase, quadrature, rate_offset
+
     Examples
     --------
     >>> import memsgyro_ctrl as mg
@@ -248,7 +254,8 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
         outs += [s for s in b.output_labels if s not in outs]
     c, e, q = structure_label(controller, estimator, quantizer)
     sysname = name or f"{c}_{e}_{q or 'noq'}"
-    # connections=None: every input is connected to the output of the same name.
+    # connections=None: every input is connected to the output of the same name (with sensor
+    # stages, the same list written out, the measurements read from the last stage).
     conns = _wire(syslist, stages) if stages else None
     return ct.interconnect(syslist, connections=conns, inplist=[], outlist=outs, outputs=outs, name=sysname)
 

@@ -209,6 +209,34 @@ def test_resolution_is_the_spread_of_the_readout(constant_runs):
     assert mg.metrics.resolution(r, 8.0, reference=zero) < 0.1 * mg.metrics.resolution(r, 8.0)
 
 
+def test_a_saved_run_keeps_its_rate_settings(constant_runs, tmp_path):
+    r = constant_runs[0.1]
+    r.save(tmp_path / "run.npz")
+    back = mg.SimulationResult.load(tmp_path / "run.npz")
+    assert back.config == r.config and back.config.readout.enabled
+    assert mg.metrics.rate_estimate(back, 1.0) == mg.metrics.rate_estimate(r, 1.0)
+
+
+def test_rate_metrics_refuse_what_they_cannot_read(constant_runs, paper):
+    r = constant_runs[0.1]
+    with pytest.raises(mg.ValidationError, match="SimulationResult"):
+        mg.metrics.rate_estimate(r.Omega_z_hat)
+    with pytest.raises(mg.ValidationError, match="source"):
+        mg.metrics.rate_output(r, source="sense")
+    with pytest.raises(mg.ValidationError, match="t_from"):
+        mg.metrics.rate_estimate(r, t_from=20.0)
+    with pytest.raises(mg.ValidationError, match="signals"):
+        mg.metrics.rate_estimate(r, signals=("u_q[1]", "x_v[0]", "nothing"))
+    with pytest.raises(mg.ValidationError, match="readout"):
+        mg.metrics.rate_output(mg.simulate(paper, T=0.05), 0.0, source="readout")
+    strided = mg.simulate(r.config, T=2.0, dt=1e-4, stride=10)
+    with pytest.raises(mg.ValidationError, match="stride"):
+        mg.metrics.rate_estimate(strided, t_from=1.0)
+    assert math.isfinite(mg.metrics.rate_estimate(strided, t_from=1.0, zoh=False).Omega_z_hat)
+    with pytest.raises(mg.ValidationError, match="step"):
+        mg.metrics.bandwidth(r)
+
+
 # ----------------------------------------------------------------------------- a rate that varies
 @pytest.fixture(scope="module")
 def step_cfg(readout_cfg):
@@ -223,6 +251,23 @@ def test_a_constant_profile_block_reproduces_the_constant_loop_bit_for_bit(reado
     for name in a.output_labels:
         np.testing.assert_array_equal(a.signal(name), b.signal(name), err_msg=name)
     np.testing.assert_array_equal(b.signal("Omega_z"), 0.1)
+
+
+def test_python_control_and_the_compiled_step_agree_on_the_rate_blocks(step_cfg):
+    """The profile, the gyroscope with the rate as an input and the readout: the compiled right-hand
+    side and signals equal python-control's at random states (after the step, readout gate open)."""
+    sys = mg.build_closed_loop(step_cfg)
+    cd = mg.compile(sys)
+    P = cd.pack()
+    x0 = mg.initial_state(step_cfg, sys)
+    sys._update_params({})
+    rng = np.random.default_rng(9)
+    for _ in range(3):
+        x = x0 + rng.normal(scale=0.05, size=x0.size) * np.maximum(1.0, np.abs(x0))
+        t = float(rng.uniform(2.0, 3.0))
+        np.testing.assert_allclose(cd.rhs(t, x, P), sys._rhs(t, x, np.zeros(0)), rtol=1e-13, atol=1e-12)
+        _, ylist = sys._compute_static_io(t, x, np.zeros(0))
+        np.testing.assert_allclose(cd.signals(t, x, P), ylist[:cd.ny], rtol=1e-13, atol=1e-12)
 
 
 def test_readout_bandwidth_from_a_rate_step(step_cfg):

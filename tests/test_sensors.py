@@ -265,3 +265,19 @@ def test_allan_deviation_of_the_readout_with_measurement_noise(digital_cfg):
     assert 1.0 <= a.taus[k] <= 10.0 and a.adev[-1] < 0.7 * a.adev[k]
     assert np.all(b.adev > a.adev)
     assert mg.metrics.resolution(loud, 5.0) > 3 * mg.metrics.resolution(quiet, 5.0)
+
+
+@pytest.mark.parametrize("controller", ["ppc", "backstepping"])
+def test_only_the_measurements_are_rewired(paper, controller):
+    """With sensor stages, every input but the measurements is wired as by name; each input once."""
+    cfg = paper.replace(compute_delay=True, readout=True, rate_profile="sine")
+    sys = mg.build_closed_loop(cfg, controller=controller)
+    auto = ct.interconnect(sys.syslist, inplist=[], outlist=list(sys.output_labels), outputs=list(sys.output_labels))
+    assert np.all(np.abs(sys.connect_map).sum(axis=1) == 1)
+    changed = set()
+    for row in np.flatnonzero(np.any(sys.connect_map != auto.connect_map, axis=1)):
+        bi = max(i for i in range(len(sys.syslist)) if sys.input_offset[i] <= row)
+        changed.add((sys.syslist[bi].name, sys.syslist[bi].input_labels[row - sys.input_offset[bi]]))
+    readers = {(b.name, s) for b in sys.syslist if b.name not in ("gyro", "delay") for s in b.input_labels
+               if s in MEASURED}
+    assert changed == readers and len(readers) >= 8

@@ -143,6 +143,12 @@ def test_points_with_different_n_nodes_run_in_separate_batches(paper):
     assert list(res.table["n_nodes"]) == [5, 10] and res.info["chunks"] == 2
 
 
+def test_points_that_add_blocks_run_in_separate_batches(paper):
+    res = mg.sweep(paper, {"readout": [False, True]}, T=T, t_from=T_FROM, chunk_size=8, progress=False)
+    assert list(res.table["readout"]) == [False, True] and res.info["chunks"] == 2
+    assert list(res.table["status"]) == ["ok", "ok"]
+
+
 @pytest.mark.parametrize("grid, match", [
     ({"lvl_ratio": [0.8]}, "configuration name"),
     ({"u_min": []}, "non-empty"),

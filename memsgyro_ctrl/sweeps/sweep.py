@@ -594,11 +594,16 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
                 _io.atomic_write_text(_meta_path(path), json.dumps(meta, indent=1))
         n_resumed = len(done)
         pending = [k for k in keys if k not in done]
-        # chunks never mix n_nodes (a batch runs one structure)
-        pending.sort(key=lambda k: cfg_by_key[k].estimator.n_nodes)
+        # chunks never mix n_nodes or the blocks a configuration adds (a batch runs one structure)
+        from ..closed_loop import loop_structure
+
+        def structure(k):
+            return cfg_by_key[k].estimator.n_nodes, repr(loop_structure(cfg_by_key[k]))
+
+        pending.sort(key=structure)
         chunks, cur = [], []
         for k in pending:
-            if cur and (len(cur) == chunk_size or cfg_by_key[cur[0]].estimator.n_nodes != cfg_by_key[k].estimator.n_nodes):
+            if cur and (len(cur) == chunk_size or structure(cur[0]) != structure(k)):
                 chunks.append(cur)
                 cur = []
             cur.append(k)
