@@ -504,7 +504,9 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     ``s -> 1``), settled by the end of the record.
 
     ``H(j w) = integral of s'(t) e^{-j w t} dt = s(T) e^{-j w T} + j w integral of s(t) e^{-j w t} dt``
-    (by parts, trapezoid rule).
+    (by parts, trapezoid rule), evaluated on a grid of frequencies (``omega``, default 200 points
+    from ``0.1/T`` to the record's Nyquist frequency or ``1000/T``); the first crossing of
+    ``1/sqrt(2)`` is then found to 1e-10 relative by Brent's method between its grid neighbours.
 
     Examples
     --------
@@ -513,6 +515,8 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     >>> round(step_bandwidth(t, 1.0 - np.exp(-t / 0.5)).bandwidth, 3)   # a first-order lag: 1/tau
     2.0
     """
+    from scipy.optimize import brentq
+
     t = np.asarray(t, dtype=float).reshape(-1)
     s = np.asarray(s, dtype=float).reshape(-1)
     if t.size != s.size or t.size < 8 or not np.all(np.diff(t) > 0) or not np.all(np.isfinite(s)):
@@ -521,23 +525,23 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     T = t[-1]
     if omega is None:
         dtm = float(np.min(np.diff(t)))
-        omega = np.geomspace(0.1 / T, min(math.pi / dtm, 1e3 / T), 2000)
-    omega = np.asarray(omega, dtype=float)
-    E = np.exp(-1j * np.outer(omega, t))
-    integral = np.trapezoid(s[None, :] * E, t, axis=1)
-    H = s[-1] * np.exp(-1j * omega * T) + 1j * omega * integral
-    gain = np.abs(H)
-    below = np.nonzero(gain <= 1.0 / math.sqrt(2.0))[0]
+        omega = np.geomspace(0.1 / T, min(math.pi / dtm, 1e3 / T), 200)
+    omega = np.asarray(omega, dtype=float).reshape(-1)
+
+    def gain_at(w):
+        return abs(s[-1] * np.exp(-1j * w * T) + 1j * w * np.trapezoid(s * np.exp(-1j * w * t), t))
+
+    gain = np.array([gain_at(w) for w in omega])
+    level = 1.0 / math.sqrt(2.0)
+    below = np.nonzero(gain <= level)[0]
     if below.size == 0 or below[0] == 0:
         bw = math.nan
     else:
-        k = below[0]  # interpolate on log omega between k-1 and k
-        g0, g1 = gain[k - 1], gain[k]
-        a = (g0 - 1.0 / math.sqrt(2.0)) / (g0 - g1)
-        bw = float(np.exp(np.log(omega[k - 1]) + a * (np.log(omega[k]) - np.log(omega[k - 1]))))
+        k = below[0]
+        bw = float(brentq(lambda w: gain_at(w) - level, omega[k - 1], omega[k], rtol=1e-10))
 
-    def crossing(level):
-        idx = np.nonzero(s >= level)[0]
+    def crossing(lv):
+        idx = np.nonzero(s >= lv)[0]
         return float(t[idx[0]]) if idx.size else math.nan
 
     return Bandwidth(bw, crossing(0.9) - crossing(0.1), omega, gain, s, t)
