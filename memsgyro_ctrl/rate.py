@@ -291,6 +291,14 @@ def rate_budget(res, t_from: float = 1.0, t_to: float = math.inf) -> RateBudget:
     Returns
     -------
     RateBudget
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> zero = mg.simulate(mg.presets.paper().replace(Omega_z=0.0), T=10.0)
+    >>> b = mg.metrics.rate_budget(zero, t_from=1.0)
+    >>> b.damping_coupling, bool(abs(b.inphase - (b.damping_coupling + b.loop)) < 1e-7)
+    (0.001, True)
     """
     _check_result(res)
     if res.config is None:
@@ -320,10 +328,10 @@ def rate_budget(res, t_from: float = 1.0, t_to: float = math.inf) -> RateBudget:
         "sense_stiffness": half_coef(K[1, 1] * _held_average(xp[:, 1])),
         "disturbance": half_coef(-_held_average(xi2)),
     }
-    coupling = 0.5 * D[1, 0]
+    coupling = 0.5 * float(D[1, 0])
     rate = half_coef(2.0 * _held_average(om) * mean_v1)
     # K_12 x_p1 is a regressor itself and D_12 x_v1 too: they add nothing to the coefficient but K_12, D_12
-    unexplained = inphase - coupling - rate - sum(terms.values())
+    unexplained = float(inphase - coupling - rate - sum(terms.values()))
     return RateBudget(inphase=inphase, damping_coupling=coupling, rate=rate, unexplained=unexplained, **terms)
 
 
@@ -430,6 +438,14 @@ def scale_factor(results, t_from: float = 1.0, t_to: float = math.inf, *, source
 
     ``reference``: a zero-rate run of the same loop, subtracted from each run's output over the same
     window (so that the fitted bias is the departure from it).
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> runs = [mg.simulate(mg.presets.paper().replace(Omega_z=w), T=10.0) for w in (0.0, 0.1, 0.2)]
+    >>> sf = mg.metrics.scale_factor(runs, t_from=1.0)
+    >>> bool(abs(sf.scale_factor - 1.0) < 0.01), bool(sf.nonlinearity < 0.01)
+    (True, True)
     """
     runs = list(results)
     if len(runs) < 3:
