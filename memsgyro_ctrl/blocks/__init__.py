@@ -13,10 +13,14 @@ from .gyroscope import disturbance, gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
 from .ppc import funnel, funnel_monitor, ppc
 from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
+from .rate import rate_profile, rate_readout
 from .reference import reference
+from .sensors import adc, compute_delay, measurement_noise
 
 __all__ = [
+    "adc",
     "backstepping",
+    "compute_delay",
     "disturbance",
     "dsc_filter",
     "funnel",
@@ -24,10 +28,13 @@ __all__ = [
     "gyroscope",
     "gyroscope_linear",
     "log_quantizer",
+    "measurement_noise",
     "mlp_estimator",
     "no_quantizer",
     "ppc",
     "ppc_law",
+    "rate_profile",
+    "rate_readout",
     "rbf_estimator",
     "reference",
     "uniform_quantizer",
