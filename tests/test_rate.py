@@ -51,8 +51,8 @@ def test_bad_rate_and_readout_settings_are_named(paper, name, value):
 def test_the_paper_loop_is_unchanged_by_default(paper):
     assert loop_structure(paper) == (False, (), False)
     sys = mg.build_closed_loop(paper)
-    assert [b.name for b in sys.syslist] == ["gyro", "ref", "ppc", "dsc", "est", "law", "quant"]
-    assert sys.syslist[0].kind == "gyroscope/internal" and "Omega_z" not in sys.syslist[0].input_labels
+    assert [b.name for b in sys.syslist] == ["gyro", "dist", "ref", "funnel", "ppc", "dsc", "est", "law", "quant"]
+    assert sys.syslist[0].kind == "gyroscope/input" and "Omega_z" not in sys.syslist[0].input_labels
     with pytest.raises(mg.ValidationError, match="rate"):
         mg.build_closed_loop(paper.replace(rate_profile="step"), rate="constant")
     with pytest.raises(mg.ValidationError, match="readout"):
@@ -108,7 +108,7 @@ def test_a_users_rate_block_goes_where_the_profile_goes(paper):
                                                                                 "om_c": 7.0}, name="myrate")
     sys = mg.build_closed_loop(paper, rate=om)
     gyro = sys.syslist[0]
-    assert gyro.kind == "gyroscope/internal/rate_input" and sys.syslist[1] is om
+    assert gyro.kind == "gyroscope/input/rate_input" and sys.syslist[1] is om
     gi = sys.input_offset[0] + gyro.input_labels.index("Omega_z")
     src = int(np.flatnonzero(sys.connect_map[gi])[0])
     assert src == sys.output_offset[1]  # the user's block's only output
