@@ -5,7 +5,9 @@ Run: ``python benchmarks/bench_batch.py``
 Scenario-seconds per wall second (B * T / wall time) of ``simulate_batch(record="metrics")``
 at B = 1, 100, 1000 on the 1 s study (dt = 1e-4, sampled mode, the paper preset with Omega_z
 drawn within +-20 %), on numba's threads (``parallel=True``, as many as cores) and on one
-thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s.
+thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s;
+last, B = 1000 in both modes against the single-thread throughput of the hand-written loop
+(``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous).
 """
 
 from __future__ import annotations
@@ -31,11 +33,11 @@ def _cfgs(B, seed=0):
     return [cfg.replace(Omega_z=float(w)) for w in cfg.plant.Omega_z * (1 + 0.2 * rng.uniform(-1, 1, B))]
 
 
-def _wall(cfgs, T, parallel=True, repeat=3):
+def _wall(cfgs, T, parallel=True, repeat=3, mode="sampled"):
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        out = mg.simulate_batch(cfgs, T=T, dt=DT, mode="sampled", record="metrics", parallel=parallel)
+        out = mg.simulate_batch(cfgs, T=T, dt=DT, mode=mode, record="metrics", parallel=parallel)
         best = min(best, time.perf_counter() - t0)
     assert (out.metrics["status"] == "ok").all()
     return best
@@ -68,6 +70,25 @@ def main() -> int:
         w = _wall(_cfgs(B), 0.25, True, 3 if B < 1000 else 1)
         ref = ref or w / B
         print(f"   B = {B:5d}: {w:7.3f} s   per scenario {w / B * 1e3:7.2f} ms   ({w / B / ref:4.2f}x B=10)")
+    print("\n-- B = 1000 against the hand-written loop on one thread (the 1 s study)")
+    from _baseline import baseline_run, constants
+    from _common import best_of
+
+    cfg = mg.presets.paper()
+    cd = mg.compile(mg.build_closed_loop(cfg))
+    x0 = cd.x0(cd.pack_config(cfg), cfg=cfg)
+    c, C = constants(cfg), np.asarray(cfg.estimator.centers, float)
+    n = round(1.0 / DT)
+    e = np.zeros((n + 1, 2))
+    for mode, target in (("sampled", 20.0), ("continuous", 12.0)):
+        s = mode == "sampled"
+        baseline_run(c, C, x0, DT, n, s, e)
+        base = best_of(lambda: baseline_run(c, C, x0, DT, n, s, e), repeat=7)[0]
+        _wall(_cfgs(2), 0.01, True, 1, mode)
+        w = _wall(_cfgs(1000), 1.0, True, 1, mode)
+        thr, thr_base = 1000 / w, 1.0 / base
+        print(f"   {mode:10s}: baseline {thr_base:6.1f} scenario-s/s on one thread; batch {thr:7.1f} scenario-s/s "
+              f"= {thr / thr_base:5.2f}x it (target {target:.0f}x)")
     return 0
 
 

@@ -66,13 +66,13 @@ def variants(cfg):
     off[:, 1] += 1e-9
     inside = ct.interconnect([b.gyroscope(cfg), b.reference(cfg), b.ppc(cfg), b.dsc_filter(cfg),
                               b.mlp_estimator(cfg), b.ppc_law(cfg), b.log_quantizer(cfg)], inplist=[],
-                             outlist=vec("e_p") + vec("u_q"), name="time_inside")
+                             outlist=vec("e_p") + vec("u_q"), check_unused=False, name="time_inside")
     r = cfg.reference
     uref = mg.kernel_block(reference_direct, inputs=[], outputs=vec("x_pd") + vec("x_pd_dot") + vec("x_pd_ddot"),
                            params={"ref_a": r.amp, "ref_w": r.freq}, name="ref")
     cl = mg.build_closed_loop(cfg)
     no_rec = ct.interconnect([uref if s.name == "ref" else s for s in cl.syslist], inplist=[],
-                             outlist=vec("e_p") + vec("u_q"), name="ref_direct")
+                             outlist=vec("e_p") + vec("u_q"), check_unused=False, name="ref_direct")
     return {
         "full engine": (mg.compile(cl), cfg),
         "no table quantizer": (mg.compile(mg.build_closed_loop(cfg, quantizer=uq)), cfg),

@@ -341,8 +341,8 @@ def _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, bound, stri
     x = cd.x0(P, cfg=cfg, x0=x0)
     lim = cd.limits(P)
     m = len(record_steps(n_steps, stride))
-    out_x = np.zeros((m + 1, cd.nx))
-    out_y = np.zeros((m + 1, cd.ny))
+    out_x = np.empty((m + 1, cd.nx))  # run_one writes every row it reports (rec)
+    out_y = np.empty((m + 1, cd.ny))
     info = np.zeros(6)
     uext = np.zeros(cd.ninputs)
     t0 = _time.perf_counter()
@@ -351,7 +351,8 @@ def _simulate_fast(cd, cfg, labels, n_steps, dt, mode, on_violation, bound, stri
     wall = _time.perf_counter() - t0
     status, k_fail, rec = int(info[0]), int(info[1]), int(info[5])
     steps = record_steps(n_steps, stride, k_fail if status else None)
-    res = make_result(cd, steps * dt, out_x[:rec].copy(), out_y[:rec].copy(), cfg, labels, "fast", mode, dt)
+    # the records as they were written (a view: a stopped run's rows beyond rec are not shown)
+    res = make_result(cd, steps * dt, out_x[:rec], out_y[:rec], cfg, labels, "fast", mode, dt)
     res.info.update({"wall_time_s": wall, "divergence_bound": bound, "discretisation": _discretisation(mode, dt, cd.hold),
                      "structure_key": cd.key, "limits": limits_by_name(cd, lim)})
     if status != 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 from ._jit import kernel
@@ -73,25 +74,37 @@ TABLE_CELLS = 128
 TABLE_SIZE = 2 * TABLE_CELLS + 3
 
 
+@kernel
+def _fill_table(u_min, level_ratio, T, tab):
+    for r in range(1, T + 2):
+        tab[r - 1] = log_cell_lower(float(r), u_min, level_ratio)
+    for r in range(1, T + 1):
+        tab[T + r] = log_level(float(r), u_min, level_ratio)
+
+
+@functools.lru_cache(maxsize=256)
+def _log_table(u_min: float, level_ratio: float):
+    import numpy as np
+
+    T = TABLE_CELLS
+    tab = np.empty(TABLE_SIZE)
+    _fill_table(u_min, level_ratio, T, tab)
+    tab[2 * T + 1] = math.log2(tab[0])
+    tab[2 * T + 2] = 1.0 / -math.log2(level_ratio)
+    tab.setflags(write=False)
+    return tab
+
+
 def log_table(u_min, level_ratio) -> "np.ndarray":
     """The table of :func:`log_quantize_table` for one axis (plain Python, for packers).
 
     ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, log2 of the edge of cell 1,
     1/log2(1/d)]``. The edges and levels are computed by the kernels :func:`log_cell_lower` and
     :func:`log_level` themselves, so the table quantizer compares against the very numbers the
-    logarithmic one does: the same cell, bit for bit.
+    logarithmic one does: the same cell, bit for bit (``tests/test_fast_kernels.py``). Kept per
+    ``(u_min, level_ratio)``: a batch of scenarios packs it once.
     """
-    import numpy as np
-
-    T = TABLE_CELLS
-    tab = np.empty(TABLE_SIZE)
-    for r in range(1, T + 2):
-        tab[r - 1] = log_cell_lower(float(r), float(u_min), float(level_ratio))
-    for r in range(1, T + 1):
-        tab[T + r] = log_level(float(r), float(u_min), float(level_ratio))
-    tab[2 * T + 1] = math.log2(tab[0])
-    tab[2 * T + 2] = 1.0 / -math.log2(level_ratio)
-    return tab
+    return _log_table(float(u_min), float(level_ratio)).copy()
 
 
 @kernel
