@@ -139,7 +139,7 @@ def _add_simulate(sub) -> None:
                    help="default: sampled with the fast engine, continuous with engine=control")
     p.add_argument("--controller", default="ppc", choices=["ppc", "backstepping"])
     p.add_argument("--estimator", default="mlp", choices=["mlp", "rbf"])
-    p.add_argument("--quantizer", default="log", choices=["log", "uniform", "none"])
+    p.add_argument("--quantizer", default="log", choices=["log", "uniform", "hysteresis", "event", "none"])
     p.add_argument("--max-wall-time", type=seconds, default=None,
                    help="engine=control: give up after this many seconds of wall time (default 600, as "
                         "mg.simulate; inf: never)")

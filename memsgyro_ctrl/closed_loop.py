@@ -39,7 +39,7 @@ __all__ = ["CONTROLLERS", "ESTIMATORS", "QUANTIZERS", "build_closed_loop", "clos
 
 CONTROLLERS = ("ppc", "backstepping")
 ESTIMATORS = ("mlp", "rbf")
-QUANTIZERS = ("log", "uniform", None)
+QUANTIZERS = ("log", "uniform", "hysteresis", "event", None)
 
 
 def _is_block(v) -> bool:
@@ -91,8 +91,12 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
     estimator : {"mlp", "rbf"} or block
         MLP (21)-(23), one adapted number per axis, or the RBFNN of (19), n per axis; or a block
         with the estimator's signals (inputs ``x_p, x_v, e_v``, output ``F_hat``).
-    quantizer : {"log", "uniform", None} or block
-        Logarithmic (5), uniform, or none (the loop free of the LQ); or a block from ``u`` to ``u_q``.
+    quantizer : {"log", "uniform", "hysteresis", "event", None} or block
+        Logarithmic (5), uniform, the LQ with hysteresis (``hyst_margin``), the event-triggered
+        sender in front of the LQ (``event_threshold``, ``event_floor``, ``event_compare``), or none
+        (the loop free of the LQ); or a block from ``u`` to ``u_q``. The hysteresis and the sender
+        keep a memory that changes only at sample instants (the compiled engine runs them;
+        ``engine="control"`` refuses them).
     name : str, optional
 
     Returns
@@ -144,6 +148,7 @@ def build_closed_loop(cfg: Config, controller="ppc", estimator="mlp", quantizer=
         quant = quantizer
     else:
         quant = {"log": blocks.log_quantizer, "uniform": blocks.uniform_quantizer,
+                 "hysteresis": blocks.hysteresis_quantizer, "event": blocks.event_quantizer,
                  None: blocks.no_quantizer}[quantizer](cfg)
     if controller == "backstepping":
         syslist = [gyro, ref, est, blocks.backstepping(cfg), quant, blocks.funnel_monitor(cfg)]

@@ -46,7 +46,9 @@ def transmissions(res, signal: str = "u_q") -> np.ndarray:
     is always sent (MODEL.md). The samples counted are those the actuator holds, at
     ``t_k = k dt`` for ``t_k < T``: the last record, at ``t = T``, drives nothing. So a 1 s
     run at dt = 1e-4 has 10,000 samples, and without a quantizer every one of them is sent:
-    Table 2's "data size without LQ".
+    Table 2's "data size without LQ". The channels with memory (``quantizer="hysteresis"``,
+    ``"event"``) send exactly the changes of the value the actuator holds, so this counts what
+    they send.
     """
     x = _signal(res, signal)
     if x.shape[0] > 1:

@@ -23,6 +23,7 @@ from .errors import ValidationError
 from .kernels.quantizers import log_level, sector_bound
 
 __all__ = [
+    "EVENT_COMPARE",
     "GAIN_MODES",
     "Config",
     "DSCParams",
@@ -39,6 +40,8 @@ __all__ = [
 ]
 
 GAIN_MODES = ("sector", "as_printed")
+#: What the event-triggered sender compares with its value at the last transmission: u, or Q(u).
+EVENT_COMPARE = ("input", "quantized")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -274,24 +277,47 @@ class FunnelParams(_Group):
 
 @dataclass(frozen=True)
 class QuantizerParams(_Group):
-    """Logarithmic quantizer (5) and the uniform comparison quantizer.
+    """The actuator channel: logarithmic quantizer (5), the uniform comparison quantizer, and the
+    two channels with sampled memory built on (5).
 
     ``level_ratio`` is the paper's delta (the ratio of successive levels, Table 1: 0.9);
     ``levels`` is N, the number of positive levels (``None``: unbounded; open choice E3:
     above the top level the output saturates at ``u_N``). ``uq_step`` is the step of the
     uniform quantizer (mid-tread, unbounded).
+
+    ``hyst_margin`` (in [0, 1)) is the hysteresis LQ's margin (``quantizer="hysteresis"``): the
+    level is kept until u leaves its cell of (5) by this fraction of a cell on the logarithmic
+    axis (0: the LQ itself). ``event_threshold`` (>= 0), ``event_floor`` (>= 0) and
+    ``event_compare`` (``"input"`` or ``"quantized"``) set the event-triggered sender
+    (``quantizer="event"``): it transmits (5) of u when ``|c - c_ref| > event_threshold |c_ref| +
+    event_floor``, with c = u (``"input"``) or c = Q(u) (``"quantized"``) and c_ref its value at
+    the last transmission (0 and 0: the LQ itself). See :mod:`memsgyro_ctrl.blocks.quantizers`.
     """
 
     u_min: Any = (0.5, 0.5)
     level_ratio: Any = (0.9, 0.9)
     levels: int | None = 91
     uq_step: Any = (0.5, 0.5)
+    hyst_margin: Any = (0.2, 0.2)
+    event_threshold: Any = (0.05, 0.05)
+    event_floor: Any = (0.0, 0.0)
+    event_compare: str = "input"
 
     def __post_init__(self):
         o = "QuantizerParams"
         object.__setattr__(self, "u_min", _pair(o, "u_min", self.u_min, positive=True))
         object.__setattr__(self, "level_ratio", _pair(o, "level_ratio", self.level_ratio, open01=True))
         object.__setattr__(self, "uq_step", _pair(o, "uq_step", self.uq_step, positive=True))
+        hm = _pair(o, "hyst_margin", self.hyst_margin, nonneg=True)
+        if not all(v < 1 for v in hm):
+            raise ValidationError(f"{o}.hyst_margin", self.hyst_margin, "in [0, 1) on both axes (a fraction of a cell)",
+                                  hint="At 1 the widened cell covers both neighbouring cells, so the level could "
+                                       "only jump two cells at a time.")
+        object.__setattr__(self, "hyst_margin", hm)
+        object.__setattr__(self, "event_threshold", _pair(o, "event_threshold", self.event_threshold, nonneg=True))
+        object.__setattr__(self, "event_floor", _pair(o, "event_floor", self.event_floor, nonneg=True))
+        if not isinstance(self.event_compare, str) or self.event_compare not in EVENT_COMPARE:
+            raise ValidationError(f"{o}.event_compare", self.event_compare, f"one of {EVENT_COMPARE}")
         if self.levels is not None:
             n = _whole(o, "levels", self.levels, 1, extra=", or None for unbounded")
             for um, d in zip(self.u_min, self.level_ratio):
@@ -416,6 +442,8 @@ FLAT_NAMES: dict[str, tuple[str, str]] = {
     "eps_up": ("funnel", "eps_up"), "eps_lo": ("funnel", "eps_lo"),
     "u_min": ("quantizer", "u_min"), "level_ratio": ("quantizer", "level_ratio"),
     "levels": ("quantizer", "levels"), "uq_step": ("quantizer", "uq_step"),
+    "hyst_margin": ("quantizer", "hyst_margin"), "event_threshold": ("quantizer", "event_threshold"),
+    "event_floor": ("quantizer", "event_floor"), "event_compare": ("quantizer", "event_compare"),
     "n_nodes": ("estimator", "n_nodes"), "width": ("estimator", "width"),
     "centers": ("estimator", "centers"), "Gamma": ("estimator", "Gamma"),
     "kappa": ("estimator", "kappa"),

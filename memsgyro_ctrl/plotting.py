@@ -563,7 +563,7 @@ def _quantized_input(axes, res, t0, t1):
         ax = axes[i, 1]
         seg = np.concatenate([res.u[m, i], res.u_q[m, i]])
         lo, hi = float(seg.min()), float(seg.max())
-        if res.quantizer == "log":
+        if res.quantizer in ("log", "hysteresis", "event") and res.config is not None:  # the levels of (5)
             lv = quantizer_levels(res.config, i)
             lv = np.concatenate([-lv[::-1], [0.0], lv])
             # show the levels the signal uses and one more on each side

@@ -73,7 +73,7 @@ def test_dsc_step_response_closed_form(paper):
 
 
 @pytest.mark.parametrize("controller", ["ppc", "backstepping"])
-@pytest.mark.parametrize("quantizer", ["log", "uniform", None])
+@pytest.mark.parametrize("quantizer", ["log", "uniform", "hysteresis", "event", None])
 def test_every_combination_builds(paper, controller, quantizer):
     for est in ("mlp", "rbf"):
         sys = mg.build_closed_loop(paper, controller=controller, estimator=est, quantizer=quantizer)

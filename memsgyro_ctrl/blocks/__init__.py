@@ -12,15 +12,17 @@ from .estimators import mlp_estimator, rbf_estimator
 from .gyroscope import gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
 from .ppc import funnel_monitor, ppc
-from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
+from .quantizers import event_quantizer, hysteresis_quantizer, log_quantizer, no_quantizer, uniform_quantizer
 from .reference import reference
 
 __all__ = [
     "backstepping",
     "dsc_filter",
+    "event_quantizer",
     "funnel_monitor",
     "gyroscope",
     "gyroscope_linear",
+    "hysteresis_quantizer",
     "log_quantizer",
     "mlp_estimator",
     "no_quantizer",

@@ -1,4 +1,6 @@
-"""Quantizers: logarithmic (5)-(8), uniform (the paper's UQ comparison), none."""
+"""Quantizers: logarithmic (5)-(8), uniform (the paper's UQ comparison), none; and two channels
+with sampled memory built on (5): the hysteresis LQ and the event-triggered sender (not in the
+paper; ``docs/paper_errata.md``, "Channels beyond the paper")."""
 
 from __future__ import annotations
 
@@ -88,3 +90,63 @@ def decomposition(u, q):
     if q != 0.0:
         return q / u, 0.0
     return 1.0, -u
+
+
+# ----------------------------------------------------------------------------- sampled memory
+@kernel
+def signed_level_index(u, u_min, level_ratio, levels):
+    """``sign(u) r`` with r the cell of (5) that holds ``|u|`` (0 in the dead zone)."""
+    r = log_level_index(u, u_min, level_ratio, levels)
+    return r if u > 0 else -r
+
+
+@kernel
+def signed_level(rs, u_min, level_ratio):
+    """The output of (5) on the cell of signed index ``rs``: ``sign(rs) u_|rs|``, 0 for ``rs = 0``."""
+    if rs == 0.0:
+        return 0.0
+    q = log_level(abs(rs), u_min, level_ratio)
+    return q if rs > 0 else -q
+
+
+@kernel
+def hysteresis_keeps(u, rs, u_min, level_ratio, levels, margin):
+    """Whether ``u`` lies in the cell of signed index ``rs`` of (5) widened by ``margin``.
+
+    Cell r >= 1 of (5) is ``u_r/(1+eta) < |u| <= u_r/(1-eta)`` (upper edge ``+inf`` for the top cell
+    r = N, E3), the dead zone r = 0 is ``|u| <= u_1/(1+eta)``. Each edge is moved outwards by the
+    fraction ``margin`` of a cell on the logarithmic axis, i.e. by the factor ``d^margin`` (a cell
+    spans the factor ``(1+eta)/(1-eta) = 1/d``): the widened cell r >= 1 is
+    ``d^m u_r/(1+eta) < |u| <= u_r/((1-eta) d^m)`` with ``sign(u) = sign(rs)``; the widened dead
+    zone is ``|u| <= u_1/((1+eta) d^m)`` on either sign.
+    """
+    w = level_ratio ** margin
+    a = abs(u)
+    if rs == 0.0:
+        return a <= log_cell_lower(1.0, u_min, level_ratio) / w
+    if (rs > 0 and not u > 0) or (rs < 0 and not u < 0):
+        return False
+    r = abs(rs)
+    if not a > log_cell_lower(r, u_min, level_ratio) * w:
+        return False
+    if r >= levels:
+        return True
+    return a <= log_cell_lower(r + 1.0, u_min, level_ratio) / w
+
+
+@kernel
+def hysteresis_index(u, kept, rs, u_min, level_ratio, levels, margin):
+    """Signed cell index of the hysteresis LQ's output: the kept ``rs`` while ``u`` stays in its
+    widened cell (:func:`hysteresis_keeps`), else the cell of (5) that holds ``u``.
+
+    ``kept`` is 0 before the first sample (nothing kept: the output is (5) itself).
+    """
+    if kept != 0.0 and hysteresis_keeps(u, rs, u_min, level_ratio, levels, margin):
+        return rs
+    return signed_level_index(u, u_min, level_ratio, levels)
+
+
+@kernel
+def event_triggers(c, ref, threshold, floor):
+    """The event sender's trigger: ``|c - ref| > threshold |ref| + floor``."""
+    return abs(c - ref) > threshold * abs(ref) + floor

@@ -85,7 +85,7 @@ def _common(p) -> None:
     p.add_argument("--mode", default="sampled", choices=["continuous", "sampled"], help="default: sampled")
     p.add_argument("--controller", default="ppc", choices=["ppc", "backstepping"])
     p.add_argument("--estimator", default="mlp", choices=["mlp", "rbf"])
-    p.add_argument("--quantizer", default="log", choices=["log", "uniform", "none"])
+    p.add_argument("--quantizer", default="log", choices=["log", "uniform", "hysteresis", "event", "none"])
     p.add_argument("--t-from", type=nonneg_float, default=None,
                    help="start of the steady-state window (default min(0.5, T/2))")
     p.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
