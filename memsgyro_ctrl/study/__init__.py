@@ -21,13 +21,12 @@ Examples
 
 from __future__ import annotations
 
-import json
 import os
-import sys
 import time
 
 from .. import _io
 from ..errors import ValidationError
+from ._output import MANIFEST, check_out, log_outcome, progress_bar, publish, write_manifest, write_tables
 from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
 from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
 
@@ -44,35 +43,6 @@ __all__ = [
     "reproduce",
     "run_study",
 ]
-
-MANIFEST = "manifest.json"
-
-
-def _check_out(out, force: bool) -> tuple[str, list[str]]:
-    if out is None or str(out) == "":
-        raise ValidationError("out", out, "a directory path")
-    out = os.path.abspath(os.fspath(out))
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise ValidationError("out", out, "a directory (this path is a file)", hint="Choose another --out.")
-    _io.check_writable(out, "out")  # before the work, not after it
-    _io.recover_directory(out)  # what a killed run left beside out: stale staging, a half-done swap
-    existing = _io.listing(out)
-    if existing and not force:
-        shown = ", ".join(existing[:5]) + (" ..." if len(existing) > 5 else "")
-        raise ValidationError(
-            "out", out, "a new or empty directory",
-            hint=f"It holds {len(existing)} file(s) ({shown}). Nothing was written. Pass --force (force=True) to "
-                 "replace the study's files in it, or choose another directory.")
-    return out, existing
-
-
-def _previous_manifest(out: str) -> set[str]:
-    p = os.path.join(out, MANIFEST)
-    try:
-        with open(p, encoding="utf-8") as fh:
-            return set(json.load(fh).get("files", {}))
-    except (OSError, ValueError, AttributeError):
-        return set()
 
 
 def reproduce(out, quick: bool = False, force: bool = False, progress: bool = True, settings: StudySettings | None = None,
@@ -124,35 +94,22 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
     ValidationError
         ``out`` is a file, or a non-empty directory without ``force``.
     """
-    from tqdm.auto import tqdm
-
     log = log or print
     settings = settings or (QUICK if quick else FULL)
     if not isinstance(settings, StudySettings):
         raise ValidationError("settings", type(settings).__name__, "a StudySettings")
-    out, existing = _check_out(out, force)
+    out, existing = check_out(out, force)
     command = command or f"memsgyro reproduce --out {out}{' --quick' if settings is QUICK else ''}"
     t_start = time.perf_counter()
     n_steps = len(study_steps(settings)) + len(settings.node_counts) + len(FIGURES) + 2
-    bar = tqdm(total=n_steps, desc="memsgyro reproduce", unit="step", file=sys.stderr, disable=not progress,
-               leave=True, dynamic_ncols=True)
-
-    def tick(desc):
-        bar.set_postfix_str(desc[:48], refresh=False)
-        bar.update(1)
-
+    bar, tick = progress_bar(n_steps, "memsgyro reproduce", progress)
     try:
         with _io.staging_directory(out) as stage:
             study = run_study(settings, progress=tick)
             for sub in ("figures", "tables", "runs"):
                 os.makedirs(os.path.join(stage, sub))
             tabs = make_tables(study)
-            from .tables import to_markdown
-
-            for stem, df in tabs.items():
-                df.to_csv(os.path.join(stage, "tables", f"{stem}.csv"), index=False)
-                with open(os.path.join(stage, "tables", f"{stem}.md"), "w", encoding="utf-8") as fh:
-                    fh.write(f"# {TABLES[stem]}\n\n{to_markdown(df)}\n")
+            write_tables(os.path.join(stage, "tables"), tabs, TABLES)
             tick("tables")
             t0 = time.perf_counter()
             make_figures(study, os.path.join(stage, "figures"), progress=tick)
@@ -167,35 +124,20 @@ def reproduce(out, quick: bool = False, force: bool = False, progress: bool = Tr
                            total_s=time.perf_counter() - t_start)
             with open(os.path.join(stage, "report.md"), "w", encoding="utf-8") as fh:
                 fh.write(render_report(study, tabs, claim_list, command, elapsed))
-            files = {f: os.path.getsize(os.path.join(stage, f)) for f in _io.listing(stage)}
-            manifest = {"format": "memsgyro_ctrl.study/1", "settings": {k: getattr(settings, k) for k in (
+            write_manifest(stage, "memsgyro_ctrl.study/1", {k: getattr(settings, k) for k in (
                 "T", "dt", "t_steady", "node_counts", "main_mode", "timing_iters", "timing_repeats", "name")},
-                "command": command, "files": files | {MANIFEST: 0}, "claims": claim_list, "elapsed_s": elapsed}
-            with open(os.path.join(stage, MANIFEST), "w", encoding="utf-8") as fh:
-                json.dump(manifest, fh, indent=1, default=str)
+                command, claim_list, elapsed)
             bar.close()
             # -- move into place: one rename, or an all-or-nothing swap with --force
-            previous = _previous_manifest(out) if existing else set()
-            new_files = set(_io.listing(stage))
-            moved = _io.publish_directory(stage, out, remove=previous - new_files)
-            replaced, removed, kept = moved["replaced"], moved["removed"], moved["kept"]
+            moved, new_files = publish(stage, out, existing)
     finally:
         bar.close()
     elapsed["total_s"] = time.perf_counter() - t_start
-    if replaced:
-        log(f"replaced {len(replaced)} file(s) of the same name already in {out}"
-            f" (e.g. {', '.join(replaced[:3])}{' ...' if len(replaced) > 3 else ''})")
-    if removed:
-        log(f"removed {len(removed)} file(s) of the earlier study that this one does not write: {', '.join(removed)}")
-    if kept:
-        log(f"left {len(kept)} file(s) that are not the study's untouched: {', '.join(kept[:10])}"
-            f"{' ...' if len(kept) > 10 else ''}")
-    log(f"wrote {len(new_files)} files into {out} in {elapsed['total_s']:.1f} s:")
-    log(f"  report    {os.path.join(out, 'report.md')}")
-    log(f"  figures   {os.path.join(out, 'figures')}  ({len(FIGURES)} figures, PNG and SVG)")
-    log(f"  tables    {os.path.join(out, 'tables')}  ({len(TABLES)} tables, CSV and Markdown)")
-    log(f"  runs      {os.path.join(out, 'runs')}  ({len(study.runs)} runs, .npz)")
-    for c in claim_list:
-        log(f"  claim: {c['claim']} -> {c['verdict']}")
+    log_outcome(log, out, moved, new_files, elapsed["total_s"], [
+        f"report    {os.path.join(out, 'report.md')}",
+        f"figures   {os.path.join(out, 'figures')}  ({len(FIGURES)} figures, PNG and SVG)",
+        f"tables    {os.path.join(out, 'tables')}  ({len(TABLES)} tables, CSV and Markdown)",
+        f"runs      {os.path.join(out, 'runs')}  ({len(study.runs)} runs, .npz)"], claim_list)
+    replaced, removed, kept = moved["replaced"], moved["removed"], moved["kept"]
     return {"out": out, "report": os.path.join(out, "report.md"), "files": sorted(new_files), "replaced": replaced,
             "removed": removed, "kept": kept, "claims": claim_list, "elapsed": elapsed}

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import metrics, plotting
 from . import tables as T
+from ._output import claims_markdown
 from .runs import Study
 
 __all__ = ["FIGURES", "claims", "make_figures", "make_tables", "render_report"]
@@ -268,9 +269,7 @@ def render_report(study: Study, tabs: dict, claim_list: list, command: str, elap
              f"{elapsed['timing_s']:.2f} s, the figures {elapsed.get('figures_s', math.nan):.1f} s, writing the runs "
              f"{elapsed.get('runs_files_s', math.nan):.1f} s; the whole study {elapsed['total_s']:.1f} s.\n")
     L.append("## The paper's claims\n")
-    L.append("| claim | our run | numbers |\n| --- | --- | --- |")
-    for c in claim_list:
-        L.append(f"| {c['claim']} | **{c['verdict']}** | {c['evidence']} |")
+    L.append(claims_markdown(claim_list))
     L.append("")
     L.append("## Figs 3-6: the proposed scheme\n")
     L.append(_img("fig3_tracking_errors", FIGURES["fig3_tracking_errors"]))
