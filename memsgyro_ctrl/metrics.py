@@ -22,6 +22,7 @@ __all__ = [
     "steady_max",
     "steady_std",
     "summary",
+    "transmission_rate",
     "transmissions",
 ]
 
@@ -57,6 +58,34 @@ def transmissions(res, signal: str = "u_q") -> np.ndarray:
         return np.zeros(2, dtype=int)
     changed = np.diff(x, axis=0) != 0
     return 1 + changed.sum(axis=0).astype(int)
+
+
+def transmission_rate(res, t_from: float = 0.0, t_to: float = math.inf, signal: str = "u_q") -> np.ndarray:
+    """Transmissions per second over ``t_from <= t_k < t_to``, per axis.
+
+    The samples the actuator holds in the window (``t_k`` in it, the run's last record excluded as
+    in :func:`transmissions`) are counted as :func:`transmissions` counts them, except that the
+    first sample of the window is sent only if it differs from the sample before it (the window
+    continues the run); the count is divided by the window's duration, ``n dt`` for its n samples.
+    Without a quantizer this is ``1/dt`` on each axis. The run must be recorded at every sample.
+    """
+    x = _signal(res, signal)
+    t = np.asarray(res.t)
+    if t.size < 2:
+        raise ValidationError("res", res, "a run with at least two samples")
+    dt = float(res.dt)
+    if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0.0):
+        raise ValidationError("res", "stride > 1", "a run recorded at every sample (stride=1)")
+    k = np.nonzero((t[:-1] >= t_from - 1e-9 * dt) & (t[:-1] < t_to - 1e-9 * dt))[0]
+    if k.size == 0:
+        raise ValidationError("t_from", t_from, f"inside the run's time span [{t[0]:g}, {t[-2]:g}]")
+    sent = np.zeros(2)
+    for i in range(2):
+        seq = x[k, i]
+        changed = int((np.diff(seq) != 0).sum())
+        first = 1 if k[0] == 0 or seq[0] != x[k[0] - 1, i] else 0
+        sent[i] = changed + first
+    return sent / (k.size * dt)
 
 
 def distinct_levels(res, signal: str = "u_q") -> np.ndarray:

@@ -33,9 +33,22 @@ def test_transmissions_count_changes_first_included_last_record_excluded(synthet
     assert list(mg.metrics.bits_per_sample(synthetic)) == [2, 1]
 
 
+def test_transmission_rate_by_hand(synthetic):
+    # dt 0.1; held values 1 1 2 2 2 3 3 3 3 1 at t_k = 0 .. 0.9
+    assert synthetic.dt == pytest.approx(0.1)
+    np.testing.assert_allclose(mg.metrics.transmission_rate(synthetic), [4 / 1.0, 1 / 1.0])
+    # t_k in [0.3, 0.8): 2 2 3 3 3; the first continues the 2 before it: one send in 0.5 s
+    np.testing.assert_allclose(mg.metrics.transmission_rate(synthetic, 0.3, 0.8), [2.0, 0.0])
+    # t_k >= 0.5: 3 3 3 3 1, the first differs from the 2 before it: two sends in 0.5 s
+    np.testing.assert_allclose(mg.metrics.transmission_rate(synthetic, 0.5), [4.0, 0.0])
+    with pytest.raises(mg.ValidationError, match="t_from"):
+        mg.metrics.transmission_rate(synthetic, 2.0)
+
+
 def test_transmissions_of_the_study_without_quantizer(paper):
     r = mg.simulate(paper, T=1.0, dt=1e-4, mode="sampled", quantizer=None)
     assert list(mg.metrics.transmissions(r)) == [10000, 10000]  # Table 2, "without LQ"
+    np.testing.assert_allclose(mg.metrics.transmission_rate(r, 0.5), [1e4, 1e4])  # every sample, 1/dt
 
 
 def test_steady_statistics(synthetic):
