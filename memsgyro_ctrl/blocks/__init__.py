@@ -13,10 +13,14 @@ from .gyroscope import gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
 from .ppc import funnel_monitor, ppc
 from .quantizers import event_quantizer, hysteresis_quantizer, log_quantizer, no_quantizer, uniform_quantizer
+from .rate import rate_profile, rate_readout
 from .reference import reference
+from .sensors import adc, compute_delay, measurement_noise
 
 __all__ = [
+    "adc",
     "backstepping",
+    "compute_delay",
     "dsc_filter",
     "event_quantizer",
     "funnel_monitor",
@@ -24,10 +28,13 @@ __all__ = [
     "gyroscope_linear",
     "hysteresis_quantizer",
     "log_quantizer",
+    "measurement_noise",
     "mlp_estimator",
     "no_quantizer",
     "ppc",
     "ppc_law",
+    "rate_profile",
+    "rate_readout",
     "rbf_estimator",
     "reference",
     "uniform_quantizer",
