@@ -2,7 +2,7 @@
 
 Subcommands live in their own modules and are imported only when used:
 
-- ``memsgyro reproduce`` -> :mod:`memsgyro_ctrl.study.cli`
+- ``memsgyro reproduce``, ``memsgyro rate`` -> :mod:`memsgyro_ctrl.study.cli`
 - ``memsgyro analyze``   -> :mod:`memsgyro_ctrl.analysis.cli`
 - ``memsgyro sweep`` / ``memsgyro montecarlo`` -> :mod:`memsgyro_ctrl.sweeps.cli`
 - ``memsgyro simulate``  -> one run of the loop, its metrics printed (this module)

@@ -38,6 +38,7 @@ import sys
 from contextlib import contextmanager
 
 import matplotlib
+import matplotlib.ticker
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -48,6 +49,9 @@ from .kernels.quantizers import log_cell_lower, log_quantize
 
 __all__ = [
     "STYLE",
+    "allan",
+    "channel_pareto",
+    "channel_zoom",
     "comparison",
     "disturbance_estimate",
     "draw_funnel",
@@ -56,8 +60,10 @@ __all__ = [
     "new_figure",
     "quantized_input",
     "quantizer_levels",
+    "rate_readout",
     "result_view",
     "save_figure",
+    "scale_factor_fit",
     "tracking",
     "tracking_errors",
 ]
@@ -775,3 +781,276 @@ def _estimator_cost(axes, table):
         ax.set_xlabel("Number of nodes n")
         ax.legend(fontsize=6.5, loc="best")
     axes[0, 0].set_yscale("log")
+
+
+# ----------------------------------------------------------------------------- the rate and the channels
+RATE_LABEL = r"$\Omega_z$ (nondimensional; 0.1 = 100 rad/s)"
+#: Colour and marker of each actuator channel in the channel figures.
+CHANNEL_STYLE = {"none": ("0.2", "*"), "uniform": ("tab:purple", "v"), "LQ": (C_MAIN, "o"),
+                 "hysteresis": ("tab:orange", "s"), "event": (C_FUNNEL, "D")}
+
+
+def rate_readout(runs: dict, predicted: dict | None = None, t_from: float | None = None,
+                 settled: float | None = None, title: str | None = None, *, ax=None):
+    """The rate readout against the true rate: one panel per run.
+
+    Parameters
+    ----------
+    runs : dict of str to SimulationResult
+        Label -> a run with the readout (``Omega_z_hat``) and, for a time-varying rate, its ``Omega_z``
+        signal (otherwise the configuration's constant rate is drawn).
+    predicted : dict of str to array, optional
+        Label -> a curve on the run's samples to draw beside them (e.g. the readout filter's
+        response to the true rate).
+    t_from : float, optional
+        Draw from this time on (default: the whole run).
+    settled : float, optional
+        The vertical scale shows the curves from this time on (the readout's initial settling,
+        orders of magnitude larger than the rate, then runs off the scale), marked by a dotted line.
+    title : str, optional
+    ax : array of len(runs) matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (len(runs), 1)
+    """
+    if not runs:
+        raise ValidationError("runs", runs, "a non-empty dict of label -> run")
+    axes, _ = _axes_grid(ax, len(runs), 1, row_height=1.7)
+    predicted = predicted or {}
+    with _style():
+        for k, (label, res) in enumerate(runs.items()):
+            a = axes[k, 0]
+            m = res.window(0.0 if t_from is None else t_from)
+            true = res.signal("Omega_z") if res.has("Omega_z") else np.full(res.n, res.config.plant.Omega_z)
+            curves = [true, res.signal("Omega_z_hat")]
+            a.plot(res.t[m], true[m], color=C_REF, lw=1.2, ls="--", label=r"true $\Omega_z$")
+            if label in predicted:
+                curves.append(np.asarray(predicted[label]))
+                a.plot(res.t[m], curves[-1][m], color=C_ALT, lw=1.1, ls=":",
+                       label="readout filter's response to the true rate")
+            a.plot(res.t[m], res.signal("Omega_z_hat")[m], color=C_MAIN, lw=0.9, label=r"readout $\hat\Omega_z$")
+            if settled is not None:
+                ms = res.window(settled)
+                lo = min(float(c[ms].min()) for c in curves)
+                hi = max(float(c[ms].max()) for c in curves)
+                pad = 0.15 * max(hi - lo, 1e-6)
+                a.set_ylim(lo - pad, hi + pad)
+                a.axvline(settled, color="0.5", ls=":", lw=0.8)
+            a.set_ylabel(r"$\Omega_z$, $\hat\Omega_z$")
+            a.set_title(label)
+            a.set_xlim(res.t[m][0], res.t[m][-1])
+        axes[-1, 0].set_xlabel(TIME_LABEL)
+        handles, names = [], []
+        for a in axes.flat:  # the panel with the most curves has every legend entry
+            h, n = a.get_legend_handles_labels()
+            if len(n) > len(names):
+                handles, names = h, n
+        if settled is not None:
+            from matplotlib.lines import Line2D
+
+            handles = handles + [Line2D([], [], color="0.5", ls=":", lw=0.8)]
+            names = names + [f"t = {settled:g} s: the vertical scale is set from here on"]
+        _legend_below(axes, handles, names, ncols=2)
+        axes.flat[0].figure.supylabel(RATE_LABEL, fontsize=7.5)
+    return _finish(axes, title)
+
+
+def scale_factor_fit(sf, title: str | None = None, ylabel: str = r"readout $\hat\Omega_z$ (nondimensional)", *,
+                     ax=None):
+    """A rate sweep: the outputs against the rates with the fitted line, and the residuals.
+
+    Parameters
+    ----------
+    sf : memsgyro_ctrl.rate.ScaleFactor
+        What ``mg.metrics.scale_factor`` or ``fit_scale_factor`` returns.
+    title : str, optional
+    ylabel : str
+        What the outputs are.
+    ax : array of 2 matplotlib.axes.Axes, optional
+        Draw on these (the line, the residuals); default a new figure.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (1, 2)
+    """
+    axes, _ = _axes_grid(ax, 1, 2, row_height=2.4)
+    r, y = np.asarray(sf.rates), np.asarray(sf.outputs)
+    full = float(np.max(np.abs(sf.scale_factor * r)))
+    with _style():
+        a = axes[0, 0]
+        grid = np.linspace(r.min(), r.max(), 50)
+        a.plot(grid, sf.scale_factor * grid + sf.bias, color=C_ALT, lw=1.0,
+               label=f"fit: {sf.scale_factor:.5f} rate {sf.bias:+.2e}")
+        a.plot(r, y, "o", color=C_MAIN, ms=4, label="readout")
+        a.set_xlabel(r"true $\Omega_z$ (nondimensional)")
+        a.set_ylabel(ylabel)
+        a.set_title("Scale factor")
+        a.legend(loc="upper left")
+        a = axes[0, 1]
+        a.axhline(0.0, color="0.5", lw=0.7)
+        a.plot(r, 1e6 * np.asarray(sf.residuals) / full, "o-", color=C_MAIN, ms=4,
+               label=f"nonlinearity {1e6 * sf.nonlinearity:.0f} ppm")
+        a.set_xlabel(r"true $\Omega_z$ (nondimensional)")
+        a.set_ylabel("residual (ppm of full scale)")
+        a.set_title("Distance from the line")
+        a.legend(loc="best")
+    return _finish(axes, title)
+
+
+def allan(curves: dict, title: str | None = None, *, ax=None):
+    """Allan deviations against the averaging time, on log-log axes.
+
+    Parameters
+    ----------
+    curves : dict of str to memsgyro_ctrl.rate.AllanDeviation
+        Label -> what ``mg.metrics.allan_deviation`` returns.
+    title : str, optional
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    if not curves:
+        raise ValidationError("curves", curves, "a non-empty dict of label -> AllanDeviation")
+    axes, _ = _axes_grid(ax, 1, 1, row_height=2.6, width=4.2)
+    a = axes[0, 0]
+    colours = (C_MAIN, C_ALT, C_FUNNEL, "0.3")
+    with _style():
+        for k, (label, ad) in enumerate(curves.items()):
+            c = colours[k % len(colours)]
+            a.errorbar(ad.taus, ad.adev, yerr=ad.adev_error, color=c, marker="o", ms=3, lw=1.0, capsize=2,
+                       label=label)
+        a.set_xscale("log")
+        a.set_yscale("log")
+        a.set_xlabel(r"averaging time $\tau$ (s)")
+        a.set_ylabel(r"Allan deviation of $\hat\Omega_z$ (nondimensional rate)")
+        a.set_title("Allan deviation of the readout")
+        a.legend(loc="best")
+    return _finish(axes, title)
+
+
+def _front(x, y):
+    """Indices of the points no other point beats in both x and y (both smaller is better), by x."""
+    order = np.lexsort((y, x))
+    out, best = [], np.inf
+    for k in order:
+        if y[k] < best:
+            out.append(k)
+            best = y[k]
+    return np.array(out, dtype=int)
+
+
+def channel_pareto(table, x=("tx_per_s", "bits_per_s"), y=("rate_error", "rms_e_p[0]", "rms_e_p[1]"),
+                   title: str | None = None, *, ax=None):
+    """The actuator channels' trade-off: what each sends against the errors it leaves.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        One row per channel variant with the columns ``channel`` (``none``, ``uniform``, ``LQ``,
+        ``hysteresis``, ``event``), ``value`` (its swept parameter), ``default`` (bool) and the
+        columns named in ``x`` and ``y`` (as made by :mod:`memsgyro_ctrl.study.rate`).
+    x, y : sequences of str
+        The columns across (what is sent) and down (the errors); both on log axes.
+    title : str, optional
+    ax : array of len(y) x len(x) matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (len(y), len(x))
+
+    Notes
+    -----
+    Each panel draws every variant (the defaults with a black edge), the variants of one channel
+    joined in the order of their parameter, and the Pareto front of the panel (the variants no other
+    beats on both axes) as a grey staircase.
+    """
+    x, y = list(x), list(y)
+    need = {"channel", "value", "default"} | set(x) | set(y)
+    if not need <= set(table.columns):
+        raise ValidationError("table", sorted(table.columns), f"a table with the columns {sorted(need)}")
+    axes, _ = _axes_grid(ax, len(y), len(x), row_height=2.2)
+    xlabels = {"tx_per_s": "transmissions per second (both axes)", "bits_per_s": "bits per second (both axes)"}
+    ylabels = {"rate_error": "rate error (nondim.)", "rms_e_p[0]": r"RMS $e_{p1}$ (nondim.), drive",
+               "rms_e_p[1]": r"RMS $e_{p2}$ (nondim.), sense"}
+    with _style():
+        for i, yc in enumerate(y):
+            for j, xc in enumerate(x):
+                a = axes[i, j]
+                xv, yv = table[xc].to_numpy(float), table[yc].to_numpy(float)
+                ok = np.isfinite(xv) & np.isfinite(yv) & (xv > 0) & (yv > 0)
+                f = _front(xv[ok], yv[ok])
+                if f.size:
+                    fx, fy = xv[ok][f], yv[ok][f]
+                    a.step(np.r_[fx, fx[-1] * 1.6], np.r_[fy, fy[-1]], where="post", color="0.6", lw=2.2, alpha=0.5,
+                           label="Pareto front", zorder=1)
+                for ch, g in table.groupby("channel", sort=False):
+                    c, mk = CHANNEL_STYLE.get(ch, ("0.4", "x"))
+                    g = g.sort_values("value")
+                    a.plot(g[xc], g[yc], color=c, lw=0.8, alpha=0.7, zorder=2)
+                    a.scatter(g[xc], g[yc], color=c, marker=mk, s=22, zorder=3, label=ch,
+                              edgecolors=np.where(g["default"].to_numpy(bool), "black", "none"), linewidths=1.0)
+                a.set_xscale("log")
+                a.xaxis.set_minor_locator(matplotlib.ticker.LogLocator(subs=(2.0, 5.0)))
+                a.xaxis.set_minor_formatter(matplotlib.ticker.LogFormatterSciNotation(labelOnlyBase=False,
+                                                                                      minor_thresholds=(10, 10)))
+                pos = yv[ok]
+                if pos.size and pos.max() > 5 * pos.min():  # a decade or more: log; else a linear scale reads better
+                    a.set_yscale("log")
+                    a.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+                a.set_xlabel(xlabels.get(xc, xc))
+                a.set_ylabel(ylabels.get(yc, yc))
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], color="0.6", lw=2.2, alpha=0.5)]
+        names = ["Pareto front"]
+        for ch in table["channel"].drop_duplicates():
+            c, mk = CHANNEL_STYLE.get(ch, ("0.4", "x"))
+            handles.append(Line2D([], [], color=c, marker=mk, ls="-", lw=0.8, ms=5))
+            names.append(ch)
+        handles.append(Line2D([], [], color="none", marker="o", mfc="white", mec="black", ms=5))
+        names.append("default (black edge)")
+        _legend_below(axes, handles, names, ncols=4)
+    return _finish(axes, title)
+
+
+def channel_zoom(runs: dict, t0: float, window: float = 0.005, title: str | None = None, *, ax=None):
+    """u and what each channel sends, held over each sample, over a short window: one column a channel.
+
+    Parameters
+    ----------
+    runs : dict of str to SimulationResult
+        Label -> a run of one channel.
+    t0, window : float
+        Start and length (s) of the window.
+    title : str, optional
+    ax : array of 2 x len(runs) matplotlib.axes.Axes, optional
+        Rows: drive, sense.
+
+    Returns
+    -------
+    numpy.ndarray of matplotlib.axes.Axes, shape (2, len(runs))
+    """
+    if not runs:
+        raise ValidationError("runs", runs, "a non-empty dict of label -> run")
+    axes, _ = _axes_grid(ax, 2, len(runs), row_height=2.0, width=max(6.6, 2.4 * len(runs)))
+    with _style():
+        for j, (label, res) in enumerate(runs.items()):
+            m = res.window(t0, t0 + window)
+            for i in range(2):
+                a = axes[i, j]
+                n_changes = int((np.diff(res.u_q[m, i]) != 0).sum())
+                a.plot(res.t[m], res.u[m, i], color=C_ALT, lw=0.9, label=f"$u_{i + 1}$")
+                a.plot(res.t[m], res.u_q[m, i], color=C_MAIN, lw=1.0, drawstyle="steps-post",
+                       label=f"$u_{{q{i + 1}}}$ ({n_changes} change{'' if n_changes == 1 else 's'})")
+                seg = np.r_[res.u[m, i], res.u_q[m, i]]
+                pad = 0.08 * max(float(seg.max() - seg.min()), 1e-9)
+                a.set_ylim(float(seg.min()) - pad, float(seg.max()) + 3 * pad)
+                a.set_title(f"{label}, {AXIS_NAMES[i]}")
+                a.set_ylabel(f"$u_{i + 1}$, $u_{{q{i + 1}}}$")
+                a.legend(loc="upper right", fontsize=6.5)
+                a.set_xlim(t0, t0 + window)
+            axes[1, j].set_xlabel(TIME_LABEL)
+    return _finish(axes, title)

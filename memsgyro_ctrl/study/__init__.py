@@ -1,4 +1,5 @@
-"""The paper's Section V study, reproduced and checked (``memsgyro reproduce``).
+"""The paper's Section V study, reproduced and checked (``memsgyro reproduce``); the rate study
+(``memsgyro rate``, :mod:`memsgyro_ctrl.study.rate`).
 
 :func:`reproduce` runs every simulation of the study on the runnable preset with the fast
 engine (:func:`run_study`), draws Figs 3-7 and the audit figure, builds Tables 2 and 3, the
@@ -28,6 +29,7 @@ from .. import _io
 from ..errors import ValidationError
 from ._output import MANIFEST, check_out, log_outcome, progress_bar, publish, write_manifest, write_tables
 from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
+from .rate import RATE_FULL, RATE_QUICK, RateSettings, RateStudy, rate_study, run_rate_study
 from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
 
 __all__ = [
@@ -35,12 +37,18 @@ __all__ = [
     "FULL",
     "MANIFEST",
     "QUICK",
+    "RATE_FULL",
+    "RATE_QUICK",
+    "RateSettings",
+    "RateStudy",
     "TABLES",
     "Study",
     "StudySettings",
     "claims",
     "make_tables",
+    "rate_study",
     "reproduce",
+    "run_rate_study",
     "run_study",
 ]
 
