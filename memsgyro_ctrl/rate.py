@@ -291,6 +291,14 @@ def rate_budget(res, t_from: float = 1.0, t_to: float = math.inf) -> RateBudget:
     Returns
     -------
     RateBudget
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> zero = mg.simulate(mg.presets.paper().replace(Omega_z=0.0), T=10.0)
+    >>> b = mg.metrics.rate_budget(zero, t_from=1.0)
+    >>> b.damping_coupling, bool(abs(b.inphase - (b.damping_coupling + b.loop)) < 1e-7)
+    (0.001, True)
     """
     _check_result(res)
     if res.config is None:
@@ -320,10 +328,10 @@ def rate_budget(res, t_from: float = 1.0, t_to: float = math.inf) -> RateBudget:
         "sense_stiffness": half_coef(K[1, 1] * _held_average(xp[:, 1])),
         "disturbance": half_coef(-_held_average(xi2)),
     }
-    coupling = 0.5 * D[1, 0]
+    coupling = 0.5 * float(D[1, 0])
     rate = half_coef(2.0 * _held_average(om) * mean_v1)
     # K_12 x_p1 is a regressor itself and D_12 x_v1 too: they add nothing to the coefficient but K_12, D_12
-    unexplained = inphase - coupling - rate - sum(terms.values())
+    unexplained = float(inphase - coupling - rate - sum(terms.values()))
     return RateBudget(inphase=inphase, damping_coupling=coupling, rate=rate, unexplained=unexplained, **terms)
 
 
@@ -430,6 +438,14 @@ def scale_factor(results, t_from: float = 1.0, t_to: float = math.inf, *, source
 
     ``reference``: a zero-rate run of the same loop, subtracted from each run's output over the same
     window (so that the fitted bias is the departure from it).
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> runs = [mg.simulate(mg.presets.paper().replace(Omega_z=w), T=10.0) for w in (0.0, 0.1, 0.2)]
+    >>> sf = mg.metrics.scale_factor(runs, t_from=1.0)
+    >>> bool(abs(sf.scale_factor - 1.0) < 0.01), bool(sf.nonlinearity < 0.01)
+    (True, True)
     """
     runs = list(results)
     if len(runs) < 3:
@@ -504,7 +520,9 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     ``s -> 1``), settled by the end of the record.
 
     ``H(j w) = integral of s'(t) e^{-j w t} dt = s(T) e^{-j w T} + j w integral of s(t) e^{-j w t} dt``
-    (by parts, trapezoid rule).
+    (by parts, trapezoid rule), evaluated on a grid of frequencies (``omega``, default 200 points
+    from ``0.1/T`` to the record's Nyquist frequency or ``1000/T``); the first crossing of
+    ``1/sqrt(2)`` is then found to 1e-10 relative by Brent's method between its grid neighbours.
 
     Examples
     --------
@@ -513,6 +531,8 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     >>> round(step_bandwidth(t, 1.0 - np.exp(-t / 0.5)).bandwidth, 3)   # a first-order lag: 1/tau
     2.0
     """
+    from scipy.optimize import brentq
+
     t = np.asarray(t, dtype=float).reshape(-1)
     s = np.asarray(s, dtype=float).reshape(-1)
     if t.size != s.size or t.size < 8 or not np.all(np.diff(t) > 0) or not np.all(np.isfinite(s)):
@@ -521,23 +541,23 @@ def step_bandwidth(t, s, omega=None) -> Bandwidth:
     T = t[-1]
     if omega is None:
         dtm = float(np.min(np.diff(t)))
-        omega = np.geomspace(0.1 / T, min(math.pi / dtm, 1e3 / T), 2000)
-    omega = np.asarray(omega, dtype=float)
-    E = np.exp(-1j * np.outer(omega, t))
-    integral = np.trapezoid(s[None, :] * E, t, axis=1)
-    H = s[-1] * np.exp(-1j * omega * T) + 1j * omega * integral
-    gain = np.abs(H)
-    below = np.nonzero(gain <= 1.0 / math.sqrt(2.0))[0]
+        omega = np.geomspace(0.1 / T, min(math.pi / dtm, 1e3 / T), 200)
+    omega = np.asarray(omega, dtype=float).reshape(-1)
+
+    def gain_at(w):
+        return abs(s[-1] * np.exp(-1j * w * T) + 1j * w * np.trapezoid(s * np.exp(-1j * w * t), t))
+
+    gain = np.array([gain_at(w) for w in omega])
+    level = 1.0 / math.sqrt(2.0)
+    below = np.nonzero(gain <= level)[0]
     if below.size == 0 or below[0] == 0:
         bw = math.nan
     else:
-        k = below[0]  # interpolate on log omega between k-1 and k
-        g0, g1 = gain[k - 1], gain[k]
-        a = (g0 - 1.0 / math.sqrt(2.0)) / (g0 - g1)
-        bw = float(np.exp(np.log(omega[k - 1]) + a * (np.log(omega[k]) - np.log(omega[k - 1]))))
+        k = below[0]
+        bw = float(brentq(lambda w: gain_at(w) - level, omega[k - 1], omega[k], rtol=1e-10))
 
-    def crossing(level):
-        idx = np.nonzero(s >= level)[0]
+    def crossing(lv):
+        idx = np.nonzero(s >= lv)[0]
         return float(t[idx[0]]) if idx.size else math.nan
 
     return Bandwidth(bw, crossing(0.9) - crossing(0.1), omega, gain, s, t)
