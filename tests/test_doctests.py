@@ -7,7 +7,7 @@ import pytest
 
 MODULES = ["memsgyro_ctrl.params", "memsgyro_ctrl.presets", "memsgyro_ctrl.closed_loop", "memsgyro_ctrl.simulate",
            "memsgyro_ctrl.kernel_block", "memsgyro_ctrl.compiler", "memsgyro_ctrl.result",
-           "memsgyro_ctrl.rate", "memsgyro_ctrl.blocks.rate", "memsgyro_ctrl.blocks.sensors"]
+           "memsgyro_ctrl.rate", "memsgyro_ctrl.blocks.rate", "memsgyro_ctrl.blocks.sensors", "memsgyro_ctrl.study.rate"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -213,3 +213,17 @@ def test_a_second_run_without_force_is_refused(quick, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("memsgyro rate: error: --out") and "--force" in err and err.count("\n") == 0
     assert sorted(os.listdir(out)) == before
+
+
+def test_docs_rate_report_shows_committed_figures():
+    """docs/rate_report.md is a full run's report: every figure it shows is committed under docs/figures/."""
+    import re
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    text = (docs / "rate_report.md").read_text(encoding="utf-8")
+    refs = re.findall(r"\]\((figures/[^)]+\.png)\)", text)
+    assert {f"figures/{s}.png" for s in R.RATE_FIGURES} == set(refs)
+    for ref in refs:
+        assert (docs / ref).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", ref
+    assert "(full study)" in text

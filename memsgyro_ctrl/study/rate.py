@@ -139,12 +139,12 @@ def readout_table(study: RateStudy, ra: dict) -> pd.DataFrame:
     rows = [
         ("scale factor (less the zero-rate run)", ra["sf"].scale_factor, 1.0, "", "scale_factor(rate runs, reference=zero)"),
         ("nonlinearity", 1e6 * ra["sf"].nonlinearity, math.nan, "ppm of full scale", "largest residual / full scale"),
-        ("zero-rate output (bias)", ra["bias"], math.nan, "rate", "zero_rate_output(rate 0 run)"),
-        (f"error at Omega_z = {s.Omega_z:g}, less the zero-rate run", ra["nominal_error"], 0.0, "rate",
+        ("zero-rate output (bias)", ra["bias"], math.nan, "nondim. rate", "zero_rate_output(rate 0 run)"),
+        (f"error at Omega_z = {s.Omega_z:g}, less the zero-rate run", ra["nominal_error"], 0.0, "nondim. rate",
          "rate_output(reference=zero) - Omega_z"),
-        (f"resolution at Omega_z = {s.Omega_z:g} (std of the readout)", ra["resolution"], math.nan, "rate",
+        (f"resolution at Omega_z = {s.Omega_z:g} (std of the readout)", ra["resolution"], math.nan, "nondim. rate",
          "resolution(run)"),
-        ("resolution, less the zero-rate run", ra["resolution_rel"], math.nan, "rate", "resolution(run, reference=zero)"),
+        ("resolution, less the zero-rate run", ra["resolution_rel"], math.nan, "nondim. rate", "resolution(run, reference=zero)"),
         ("bandwidth from the rate step", ra["bw"].bandwidth, ra["filter_bandwidth"], "rad/s",
          "bandwidth(step run, reference=constant run); expected: the filter's 0.435/tau"),
         ("rise time (10-90 %) of the step", ra["bw"].rise_time, ra["filter_rise"], "s",
@@ -153,9 +153,9 @@ def readout_table(study: RateStudy, ra: dict) -> pd.DataFrame:
          "least-squares sine fit of (sine run - constant run); expected |1/(1 + j w tau)^4|"),
         (f"phase at the sine's {s.sine_freq:g} rad/s", ra["phase"], ra["filter_phase"], "deg",
          "expected -4 atan(w tau)"),
-        ("Allan deviation: peak", float(ra["allan"].adev.max()), math.nan, "rate",
+        ("Allan deviation: peak", float(ra["allan"].adev.max()), math.nan, "nondim. rate",
          f"at tau = {float(ra['allan'].taus[int(np.argmax(ra['allan'].adev))]):.3g} s"),
-        ("Allan deviation: at the longest tau", float(ra["allan"].adev[-1]), math.nan, "rate",
+        ("Allan deviation: at the longest tau", float(ra["allan"].adev[-1]), math.nan, "nondim. rate",
          f"tau = {float(ra['allan'].taus[-1]):.3g} s"),
     ]
     return pd.DataFrame(rows, columns=["figure", "value", "expected", "unit", "how"])
