@@ -335,7 +335,9 @@ def test_a_failed_write_in_reproduce_leaves_nothing(cheap_reproduce, tmp_path, m
     elif step == "report":
         monkeypatch.setattr(st, "render_report", lambda *a: (_ for _ in ()).throw(Injected("disk full")))
     else:
-        monkeypatch.setattr(st.json, "dump", lambda *a, **k: (_ for _ in ()).throw(Injected("disk full")))
+        from memsgyro_ctrl.study import _output
+
+        monkeypatch.setattr(_output.json, "dump", lambda *a, **k: (_ for _ in ()).throw(Injected("disk full")))
     with pytest.raises(Injected):
         cheap_reproduce(tmp_path / "s")
     assert os.listdir(tmp_path) == []

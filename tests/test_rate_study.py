@@ -74,6 +74,26 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys):
     assert err.count("\n") == 0 and err.startswith("memsgyro rate: error: --out")
 
 
+def test_an_unwritable_out_fails_before_the_work(monkeypatch, capsys):
+    ran = []
+    monkeypatch.setattr(R, "run_rate_study", lambda *a, **k: ran.append(1))
+    assert main(["rate", "--out", "/proc/memsgyro_rate_study", "--quick", "--no-progress"]) == 2
+    assert not ran and "--out" in capsys.readouterr().err
+
+
+def test_a_failure_during_the_study_leaves_nothing(tmp_path, monkeypatch):
+    class Injected(Exception):
+        pass
+
+    def fail(*a, **k):
+        raise Injected("a run failed")
+
+    monkeypatch.setattr(R, "run_rate_study", fail)
+    with pytest.raises(Injected):
+        R.rate_study(tmp_path / "s", quick=True, progress=False)
+    assert os.listdir(tmp_path) == []
+
+
 # ----------------------------------------------------------------------------- the quick study, end to end
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
