@@ -12,7 +12,7 @@ from .estimators import mlp_estimator, rbf_estimator
 from .gyroscope import disturbance, gyroscope, gyroscope_linear
 from .law import backstepping, ppc_law
 from .ppc import funnel, funnel_monitor, ppc
-from .quantizers import log_quantizer, no_quantizer, uniform_quantizer
+from .quantizers import event_quantizer, hysteresis_quantizer, log_quantizer, no_quantizer, uniform_quantizer
 from .rate import rate_profile, rate_readout
 from .reference import reference
 from .sensors import adc, compute_delay, measurement_noise
@@ -23,10 +23,12 @@ __all__ = [
     "compute_delay",
     "disturbance",
     "dsc_filter",
+    "event_quantizer",
     "funnel",
     "funnel_monitor",
     "gyroscope",
     "gyroscope_linear",
+    "hysteresis_quantizer",
     "log_quantizer",
     "measurement_noise",
     "mlp_estimator",
