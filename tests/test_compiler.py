@@ -209,7 +209,7 @@ def test_generated_module_is_regenerated_identically(paper):
     src = cd.plan.source(cd.key)
     with open(f"{comp.cache_dir()}/step_{cd.key}.py", encoding="utf-8") as fh:
         assert fh.read() == src
-    assert "k0_out(t, x[0:4]" in src and "if not (inner and sampled):" in src  # the quantizer, while held
+    assert "k0_out(t, x[0:4]" in src and "    if not sampled:" in src  # the quantizer, while held
     assert "def fill_time" in src and "_grid(t0, h, n" in src  # the functions of time alone, tabulated
 
 
@@ -225,8 +225,9 @@ def test_sampled_mode_holds_the_quantizer_output_over_each_sample(paper):
     U = np.zeros(cd.plan.nu)
     dx = np.zeros(cd.nx)
     # an inner stage at a perturbed state with the hold on: the plant input is the held value
-    TB = np.zeros((1, max(cd.plan.nt, 1)))  # no table: the functions of time at t itself (row -1)
-    cd.module.evaluate(float(res.t[k]) + 5e-5, x + 1e-3, P, np.zeros(0), dx, Y, U, True, True, hbuf, TB, -1)
+    TB = np.zeros((1, max(cd.plan.nt, 1)))
+    cd.module.fill_time(float(res.t[k]) + 5e-5, 0.0, 1, P, TB)  # the functions of time at that instant
+    cd.module.evaluate_inner(float(res.t[k]) + 5e-5, x + 1e-3, P, np.zeros(0), dx, Y, U, True, hbuf, TB, 0)
     i_uq = cd.signal_index(["u_q[0]", "u_q[1]"])
     np.testing.assert_array_equal(Y[i_uq], hbuf)
     i_F = cd.signal_index(["F[0]", "F[1]"])

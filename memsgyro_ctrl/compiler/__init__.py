@@ -38,7 +38,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 4
+CODEGEN_VERSION = 5
 #: Steps per chunk of the table of the blocks of time alone (a grid kernel restarts from its
 #: direct formula at every chunk: its recurrence runs over at most 2 * TIME_CHUNK + 1 points).
 TIME_CHUNK = 128
@@ -350,62 +350,70 @@ class _Plan:
 
         live_c = self.inner_live(mem_held)
         live_s = self.inner_live(mem_held | sampled_held)
-        # evaluate: `inner` is True at the inner RK4 stages, where held signals keep their captured value
-        # and a block whose outputs nothing integrated depends on there is not evaluated.
-        E = ["", "", '@numba.njit(inline="always", **_JIT)',
-             "def evaluate(t, x, P, uext, dx, Y, U, inner, sampled, hbuf, TB, ti):"]
-        gathered = {bi: set() for bi in range(len(blocks))}
-        for bi in self.order:
-            b = blocks[bi]
-            outs = range(self.y_off[bi], self.y_off[bi] + b.noutputs)
-            held_here = [k for k in outs if k in sampled_held or k in mem_held]
-            ysl = f"Y[{sl(self.y_off[bi], b.noutputs)}]"
-            body = gather(bi, b, b.feedthrough) + [f"k{bi}_out(t, {args(bi, b)}, {ysl})"]
-            if bi in self.t_col:  # a block of time alone: its row of the table, when there is one
-                c0, y0 = self.t_col[bi], self.y_off[bi]
-                body = ["if ti >= 0:"] + [f"    Y[{y0 + j}] = TB[ti, {c0 + j}]" for j in range(b.noutputs)] + \
-                       ["else:"] + ["    " + line for line in body]
-            gathered[bi] |= set(b.feedthrough)
-            subst = []
-            for c in ("inner", "inner and sampled"):
-                ks = [k for k in held_here if hold_cond(k) == c]
-                if ks:
-                    subst.append(f"if {c}:")
-                    subst += [f"    Y[{k}] = hbuf[{hslot[k]}]" for k in ks]
-            if live_c[bi] and live_s[bi]:
-                E.append(f"    # {b.name} ({b.kind})")
-                E += ["    " + line for line in body + subst]
-                continue
-            if live_c[bi]:
-                E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages of the sampled mode")
-                E.append("    if not (inner and sampled):")
-            else:
-                E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages")
-                E.append("    if not inner:")
-            E += ["        " + line for line in body]
-            if subst:
-                E.append("    else:")
-                # the else branch runs only at inner stages: `inner` is true there
-                E += ["        " + line.replace("if inner and sampled:", "if sampled:").replace("if inner:", "if True:")
-                      for line in subst]
-        for bi, b in enumerate(blocks):
-            if b.nstates == 0:
-                continue
-            dsl = f"dx[{sl(self.x_off[bi], b.nstates)}]"
-            if b.has_memory:
-                E.append(f"    # {b.name}: sampled memory, constant between samples")
-                E.append(f"    {dsl} = 0.0")
-                continue
-            rest = [j for j in range(b.ninputs) if j not in gathered[bi]]
-            E.append(f"    # {b.name}: state derivative")
-            E += ["    " + line for line in gather(bi, b, rest)]
-            if b.rhs_reads_outputs:
-                E.append(f"    k{bi}_rhs(t, {args(bi, b)}, Y[{sl(self.y_off[bi], b.noutputs)}], {dsl})")
-            else:
-                E.append(f"    k{bi}_rhs(t, {args(bi, b)}, {dsl})")
-        if len(E) == 4:
-            E.append("    pass")
-        L += E
+
+        def gen_evaluate(variant):
+            """One of the three evaluations of the diagram, as source lines.
+
+            ``"direct"``: every block's ``out`` at ``t`` (python-control's view; the initial
+            state and ``rhs``). ``"first"``: the first RK4 stage at a sample instant, every block,
+            the functions of time alone from row ``ti`` of the table. ``"inner"``: the inner
+            stages, only the blocks the state derivatives need, the held signals from ``hbuf``.
+            """
+            sig = {"direct": "evaluate_direct(t, x, P, uext, dx, Y, U)",
+                   "first": "evaluate_first(t, x, P, uext, dx, Y, U, TB, ti)",
+                   "inner": "evaluate_inner(t, x, P, uext, dx, Y, U, sampled, hbuf, TB, ti)"}[variant]
+            E = ["", "", '@numba.njit(inline="always", **_JIT)', f"def {sig}:"]
+            gathered = {bi: set() for bi in range(len(blocks))}
+            for bi in self.order:
+                b = blocks[bi]
+                outs = range(self.y_off[bi], self.y_off[bi] + b.noutputs)
+                ysl = f"Y[{sl(self.y_off[bi], b.noutputs)}]"
+                body = gather(bi, b, b.feedthrough) + [f"k{bi}_out(t, {args(bi, b)}, {ysl})"]
+                if bi in self.t_col and variant != "direct":  # a block of time alone: its row of the table
+                    c0, y0 = self.t_col[bi], self.y_off[bi]
+                    body = [f"Y[{y0 + j}] = TB[ti, {c0 + j}]" for j in range(b.noutputs)]
+                gathered[bi] |= set(b.feedthrough)
+                if variant != "inner":
+                    E.append(f"    # {b.name} ({b.kind})")
+                    E += ["    " + line for line in body]
+                    continue
+                mem = [k for k in outs if k in mem_held]
+                smp = [k for k in outs if k in sampled_held and k not in mem_held]
+                subst = [f"Y[{k}] = hbuf[{hslot[k]}]" for k in mem]
+                if smp:
+                    subst += ["if sampled:"] + [f"    Y[{k}] = hbuf[{hslot[k]}]" for k in smp]
+                if live_c[bi] and live_s[bi]:
+                    E.append(f"    # {b.name} ({b.kind})")
+                    E += ["    " + line for line in body + subst]
+                elif live_c[bi]:
+                    E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages of the sampled mode")
+                    E.append("    if not sampled:")
+                    E += ["        " + line for line in body]
+                    E += ["    " + line for line in subst]
+                else:
+                    E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages")
+                    E += ["    " + line for line in subst]
+            for bi, b in enumerate(blocks):
+                if b.nstates == 0:
+                    continue
+                dsl = f"dx[{sl(self.x_off[bi], b.nstates)}]"
+                if b.has_memory:
+                    E.append(f"    # {b.name}: sampled memory, constant between samples")
+                    E.append(f"    {dsl} = 0.0")
+                    continue
+                rest = [j for j in range(b.ninputs) if j not in gathered[bi]]
+                E.append(f"    # {b.name}: state derivative")
+                E += ["    " + line for line in gather(bi, b, rest)]
+                if b.rhs_reads_outputs:
+                    E.append(f"    k{bi}_rhs(t, {args(bi, b)}, Y[{sl(self.y_off[bi], b.noutputs)}], {dsl})")
+                else:
+                    E.append(f"    k{bi}_rhs(t, {args(bi, b)}, {dsl})")
+            if len(E) == 4:
+                E.append("    pass")
+            return E
+
+        for variant in ("direct", "first", "inner"):
+            L += gen_evaluate(variant)
         # capture: the held signals at a sample instant (the memory blocks' outputs always)
         L += ["", "", '@numba.njit(inline="always", **_JIT)', "def capture(Y, hbuf, sampled):"]
         C = [f"    hbuf[{hslot[k]}] = Y[{k}]" for k in self.mem_hold_idx]
@@ -442,8 +450,7 @@ class _Plan:
         # initialize: every output, then every input, then the init kernels
         L += ["", "", "@numba.njit(**_JIT)", "def initialize(t, x, P, uext):",
               "    Y = np.zeros(NY)", "    U = np.zeros(NU)", "    dx = np.zeros(NX)",
-              "    hbuf = np.zeros(max(NH, 1))", "    TB = np.zeros((1, NT1))",
-              "    evaluate(t, x, P, uext, dx, Y, U, False, False, hbuf, TB, -1)"]
+              "    evaluate_direct(t, x, P, uext, dx, Y, U)"]
         for bi, b in enumerate(blocks):
             if b.init_kernel is None:
                 continue

@@ -1,7 +1,8 @@
 """The time loops of a compiled diagram, as source text appended to each generated module.
 
-They call the module's generated ``evaluate`` (every block's ``out`` in feedthrough order, then
-every ``rhs``), ``capture`` (copy the held signals) and the sizes ``NX, NY, NU, NH``:
+They call the module's generated evaluations (every block's ``out`` in feedthrough order, then
+every ``rhs``: ``evaluate_first`` at a sample instant, ``evaluate_inner`` at the inner stages,
+``evaluate_direct`` for one point), ``capture`` (copy the held signals) and the sizes ``NX, NY, NU, NH``:
 
 - ``advance``: stages 2-4 of classical RK4 from ``(t, x)`` whose first stage is evaluated, and the
   update of ``x`` in place. The held signals keep the values captured at ``t`` (the sampled-memory
@@ -22,19 +23,24 @@ Status codes: 0 ok, 1 limit (funnel), 2 non-finite, 3 diverged. ``where`` is a s
 LOOPS = r'''
 @numba.njit(inline="always", **_JIT)
 def advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U, TB, ti):
-    tm = ti + 1 if ti >= 0 else -1
-    te = ti + 2 if ti >= 0 else -1
+    # the three inner stages in one loop, so that the diagram's evaluation is inlined once (not
+    # three times: the compile time of a structure); the same arithmetic, in the same order, as
+    # x += dt/6 (k1 + 2 k2 + 2 k3 + k4). k2 is the stage just evaluated, k3 the one before it,
+    # k4 the weighted sum.
     for j in range(NX):
-        xs[j] = x[j] + 0.5 * dt * k1[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k2, Y, U, True, sampled, hbuf, TB, tm)
+        k3[j] = k1[j]
+        k4[j] = k1[j]
+    for s in range(3):
+        c = 0.5 if s < 2 else 1.0
+        w = 2.0 if s < 2 else 1.0
+        for j in range(NX):
+            xs[j] = x[j] + c * dt * k3[j]
+        evaluate_inner(t + c * dt, xs, P, uext, k2, Y, U, sampled, hbuf, TB, ti + 1 if s < 2 else ti + 2)
+        for j in range(NX):
+            k4[j] += w * k2[j]
+            k3[j] = k2[j]
     for j in range(NX):
-        xs[j] = x[j] + 0.5 * dt * k2[j]
-    evaluate(t + 0.5 * dt, xs, P, uext, k3, Y, U, True, sampled, hbuf, TB, tm)
-    for j in range(NX):
-        xs[j] = x[j] + dt * k3[j]
-    evaluate(t + dt, xs, P, uext, k4, Y, U, True, sampled, hbuf, TB, te)
-    for j in range(NX):
-        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        x[j] += dt / 6.0 * k4[j]
 
 
 @numba.njit(**_JIT)
@@ -89,10 +95,10 @@ def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mo
     rec = 0
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        ti = 2 * (k % CH) if NT > 0 else -1
+        ti = 2 * (k % CH)
         if NT > 0 and k % CH == 0:
             fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
-        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf, TB, ti)
+        evaluate_first(t, x, P, uext, k1, Y, U, TB, ti)
         status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
         if status != 0 or k % stride == 0 or k == n_steps:
             for j in range(NX):
@@ -151,10 +157,10 @@ def run_metrics(x0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx
     k_last = n_steps
     for k in range(n_steps + 1):
         t = t0 + k * dt
-        ti = 2 * (k % CH) if NT > 0 else -1
+        ti = 2 * (k % CH)
         if NT > 0 and k % CH == 0:
             fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
-        evaluate(t, x, P, uext, k1, Y, U, False, sampled, hbuf, TB, ti)
+        evaluate_first(t, x, P, uext, k1, Y, U, TB, ti)
         steady = t >= t_from - 1e-12
         if steady:
             cnt += 1
@@ -233,8 +239,6 @@ def rhs(t, x, P, uext):
     dx = np.zeros(NX)
     Y = np.zeros(NY)
     U = np.zeros(NU)
-    hbuf = np.zeros(max(NH, 1))
-    TB = np.zeros((1, NT1))
-    evaluate(t, x, P, uext, dx, Y, U, False, False, hbuf, TB, -1)
+    evaluate_direct(t, x, P, uext, dx, Y, U)
     return dx, Y
 '''
