@@ -38,7 +38,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 5
+CODEGEN_VERSION = 6
 #: Steps per chunk of the table of the blocks of time alone (a grid kernel restarts from its
 #: direct formula at every chunk: its recurrence runs over at most 2 * TIME_CHUNK + 1 points).
 TIME_CHUNK = 128

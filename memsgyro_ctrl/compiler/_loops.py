@@ -76,22 +76,20 @@ def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
     return 0, 0, 0.0
 
 
-# Each loop keeps its scratch arrays (and a copy of the parameters) on its own stack: see _stack.py.
+@numba.njit(inline="always", **_JIT)
+def scratch(x0, P_in):
+    """A loop's scratch: the state, a copy of the parameters, the RK4 stages, the signal and input
+    vectors, the held signals and the memory on the loop's own stack (this is inlined, so the
+    arrays live in the loop's frame: see _stack.py), and the table of the functions of time."""
+    return (stack_copy(x0, NX1), stack_copy(P_in, NP1), stack_empty(NX1), stack_empty(NX1), stack_empty(NX1),
+            stack_empty(NX1), stack_empty(NX1), stack_zeros(NY1), stack_zeros(NU1), stack_zeros(NH1),
+            stack_zeros(NM1), np.empty((2 * CH + 1, NT1)))
+
+
 @numba.njit(**_JIT)
 def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
             out_x, out_y, info):
-    x = stack_copy(x0, NX1)
-    P = stack_copy(P_in, NP1)
-    xs = stack_empty(NX1)
-    k1 = stack_empty(NX1)
-    k2 = stack_empty(NX1)
-    k3 = stack_empty(NX1)
-    k4 = stack_empty(NX1)
-    Y = stack_zeros(NY1)
-    U = stack_zeros(NU1)
-    hbuf = stack_zeros(NH1)
-    xm = stack_zeros(NM1)
-    TB = np.empty((2 * CH + 1, NT1))
+    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB = scratch(x0, P_in)
     rec = 0
     for k in range(n_steps + 1):
         t = t0 + k * dt
@@ -127,18 +125,7 @@ def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mo
 @numba.njit(**_JIT)
 def run_metrics(x0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
                 trans_idx, acc_idx, peak_idx, out):
-    x = stack_copy(x0, NX1)
-    P = stack_copy(P_in, NP1)
-    xs = stack_empty(NX1)
-    k1 = stack_empty(NX1)
-    k2 = stack_empty(NX1)
-    k3 = stack_empty(NX1)
-    k4 = stack_empty(NX1)
-    Y = stack_zeros(NY1)
-    U = stack_zeros(NU1)
-    hbuf = stack_zeros(NH1)
-    xm = stack_zeros(NM1)
-    TB = np.empty((2 * CH + 1, NT1))
+    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB = scratch(x0, P_in)
     na = acc_idx.shape[0]
     nt = trans_idx.shape[0]
     nm = mon_idx.shape[0]
