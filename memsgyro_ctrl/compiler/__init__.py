@@ -4,18 +4,23 @@
 :class:`~memsgyro_ctrl.KernelBlock` s (the toolbox's or a user's own): its blocks, their
 kernels and the connection map python-control built. It orders the blocks by their direct
 feedthrough, reports an algebraic loop naming the blocks in it, and writes the source of one
-module: a function ``evaluate`` that calls every block's ``out`` in that order, gathering each
-block's inputs from the outputs they are wired to, and then every ``rhs``; the RK4 time loops
-(``compiler/_loops.py``) around it. The module is cached on disk by the diagram's structure
+module: evaluations of the diagram that call every block's ``out`` in that order, gathering each
+block's inputs from the outputs they are wired to, and then every ``rhs`` (``evaluate_direct`` at
+one point, ``evaluate_first`` at a sample instant, ``evaluate_inner`` at the inner RK4 stages with
+only the blocks the state derivatives need); the RK4 time loops (``compiler/_loops.py``) around
+them. The module is cached on disk by the diagram's structure
 (the blocks' kernels and sizes, the wiring, the held signals), never by parameter values: a new
 parameter value never recompiles.
 
 Two modes share that one step (see :func:`memsgyro_ctrl.simulate`):
 
-- ``"continuous"``: classical RK4 with a fixed step over the whole diagram, every block at every stage;
+- ``"continuous"``: classical RK4 with a fixed step over the whole diagram;
 - ``"sampled"``: the held signals (by default every output named ``u_q[...]``, the quantizer's)
-  are computed at ``t_k = k dt`` and held over ``[t_k, t_k+1)`` while RK4 integrates the rest. A
-  block whose outputs are all held and which has no state is not evaluated at the inner stages.
+  are computed at ``t_k = k dt`` and held over ``[t_k, t_k+1)`` while RK4 integrates the rest.
+
+In both, the outputs of blocks with sampled memory are held over each step, the blocks of time
+alone are read from a table of their values on the grid of stage times, and at the inner stages
+only the blocks that some state derivative depends on are evaluated.
 """
 
 from __future__ import annotations
@@ -344,9 +349,6 @@ class _Plan:
                 gi = self.u_off[bi] + j
                 out.append(f"U[{gi}] = {_gather(s, gi, self.ny)}")
             return out
-
-        def hold_cond(k):
-            return "inner" if k in mem_held else "inner and sampled"
 
         live_c = self.inner_live(mem_held)
         live_s = self.inner_live(mem_held | sampled_held)
