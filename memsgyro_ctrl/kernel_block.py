@@ -299,6 +299,9 @@ class KernelBlock(ct.NonlinearIOSystem):
         ``rhs`` has the form ``rhs(t, x, u, p, y, dx)``.
     feedthrough : tuple of int
         Indices of the inputs that ``out`` reads.
+    partial_kernel, partial_outputs, partial_feedthrough
+        An optional second kernel ``out`` that writes only the outputs ``partial_outputs`` (indices)
+        and reads only the inputs ``partial_feedthrough``; None, (), () without one.
     record : ParamRecord
     x0_default : ndarray
         The initial state before ``init`` runs.
@@ -312,9 +315,17 @@ class KernelBlock(ct.NonlinearIOSystem):
     """
 
     def __init__(self, out, rhs=None, *, inputs, outputs, states=(), record: ParamRecord, name=None, x0=None,
-                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user", update=None, grid=None):
+                 feedthrough=None, init=None, limits=None, enforce_limits=True, kind="user", update=None, grid=None,
+                 partial=None):
         label = name or "block"
-        for role, fn in (("out", out), ("rhs", rhs), ("init", init), ("update", update), ("grid", grid)):
+        partial_fn = None
+        if partial is not None:
+            if not isinstance(partial, (tuple, list)) or len(partial) not in (2, 3):
+                raise ValidationError(f"{label}.partial", partial,
+                                      "a pair (outputs, kernel) or a triple (outputs, kernel, feedthrough)")
+            partial_fn = partial[1]
+        for role, fn in (("out", out), ("rhs", rhs), ("init", init), ("update", update), ("grid", grid),
+                         ("partial", partial_fn)):
             if fn is None:
                 continue
             if not _is_kernel(fn):
@@ -378,6 +389,9 @@ class KernelBlock(ct.NonlinearIOSystem):
                 ft.append(inputs.index(s))
             ft = tuple(sorted(ft))
         self.feedthrough = ft
+        self.partial_kernel, self.partial_outputs, self.partial_feedthrough = None, (), ()
+        if partial is not None:
+            self._set_partial(label, partial, inputs, outputs)
         nx, ny = len(states), len(outputs)
         x0v = np.zeros(nx) if x0 is None else _real_array(f"{label}.x0", x0)
         if x0v.size != nx:
@@ -410,13 +424,44 @@ class KernelBlock(ct.NonlinearIOSystem):
         super().__init__(updfcn if nx else None, outfcn, inputs=inputs, outputs=outputs,
                          states=states if nx else None, params=record.defaults(), name=name)
 
+    def _set_partial(self, label, partial, inputs, outputs):
+        names, fn = partial[0], partial[1]
+        names = [names] if isinstance(names, str) else list(names)
+        if _arity(fn) != 5:
+            raise ValidationError(f"{label}.partial", getattr(fn, "py_func", fn),
+                                  "a function of five arguments out(t, x, u, p, y), as out")
+        if not names:
+            raise ValidationError(f"{label}.partial", partial[0], "a non-empty list of the block's outputs")
+        idx = []
+        for s in names:
+            if s not in outputs:
+                raise ValidationError(f"{label}.partial", s, f"one of the block's outputs {outputs}")
+            idx.append(outputs.index(s))
+        if len(partial) == 3:
+            ft = []
+            for s in partial[2]:
+                if s not in inputs:
+                    raise ValidationError(f"{label}.partial", s, f"one of the block's inputs {inputs}")
+                if inputs.index(s) not in self.feedthrough:
+                    raise ValidationError(f"{label}.partial", s,
+                                          f"one of the inputs that out reads (feedthrough "
+                                          f"{[inputs[j] for j in self.feedthrough]})")
+                ft.append(inputs.index(s))
+            ft = tuple(sorted(set(ft)))
+        else:
+            ft = self.feedthrough
+        self.partial_kernel = fn
+        self.partial_outputs = tuple(sorted(set(idx)))
+        self.partial_feedthrough = ft
+
     # -- what the compiler reads --------------------------------------------------------
     def structure_key(self) -> tuple:
         """What the compiled code of this block depends on: kernels and sizes, never values."""
         ident = tuple(kernel_identity(k) if k is not None else "-" for k in
-                      (self.out_kernel, self.rhs_kernel, self.init_kernel, self.update_kernel, self.grid_kernel))
+                      (self.out_kernel, self.rhs_kernel, self.init_kernel, self.update_kernel, self.grid_kernel,
+                       self.partial_kernel))
         return (self.kind, ident, self.rhs_reads_outputs, self.ninputs, self.noutputs, self.nstates,
-                self.feedthrough, self.record.key())
+                self.feedthrough, self.partial_outputs, self.partial_feedthrough, self.record.key())
 
     @property
     def time_only(self) -> bool:
@@ -446,7 +491,7 @@ class KernelBlock(ct.NonlinearIOSystem):
 
 
 def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name=None, x0=None,
-                 feedthrough=None, init=None, update=None, grid=None) -> KernelBlock:
+                 feedthrough=None, init=None, update=None, grid=None, partial=None) -> KernelBlock:
     """A block of one's own from numba kernels: runs in python-control and in the compiled engine.
 
     Parameters
@@ -488,6 +533,13 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
         the 2-D array ``Y`` the outputs at ``t0 + i h``, ``i < n``, as ``out`` would (a recurrence
         is welcome: the engine calls it for chunks of a few hundred points, starting each from
         ``t0`` again). Without it the engine calls ``out`` at each of those times.
+    partial : tuple ``(outputs, kernel)`` or ``(outputs, kernel, feedthrough)``, optional
+        A cheaper ``out`` for some of the outputs: ``kernel(t, x, u, p, y)`` writes only the named
+        outputs (at their places in ``y``, with the values ``out`` gives them) and reads only the
+        inputs ``feedthrough`` (default: those of ``out``). The compiled engine calls it instead of
+        ``out`` at the inner RK4 stages when no other output of the block is needed there (the
+        law's ``e_v`` in the sampled mode, whose control is held over the step). python-control
+        and every sample instant use ``out``.
 
     Returns
     -------
@@ -511,5 +563,5 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
     label = name or "block"
     return KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
                        record=UserRecord(label, params), name=name, x0=x0, feedthrough=feedthrough, init=init,
-                       kind="user", update=update, grid=grid)
+                       kind="user", update=update, grid=grid, partial=partial)
 

@@ -1,6 +1,7 @@
 """The diagram compiler: user blocks, ordering, algebraic loops, parameters, both worlds agreeing."""
 
 import itertools
+import math
 
 import control as ct
 import numba
@@ -346,8 +347,10 @@ def test_inner_stages_evaluate_only_what_the_derivatives_need(paper):
     held = set(cd.plan.hold_idx)
     live_sampled = dict(zip(names, cd.plan.inner_live(held)))
     live_cont = dict(zip(names, cd.plan.inner_live(set())))
-    assert all(live_cont.values())  # continuous: the quantizer feeds the plant
-    assert not live_sampled["quant"] and all(v for k, v in live_sampled.items() if k != "quant")
+    assert set(live_cont.values()) == {"full"}  # continuous: the quantizer feeds the plant
+    # sampled: the quantizer's output is held, so of the law only e_v (the adaptation's input)
+    assert live_sampled.pop("quant") is None and live_sampled.pop("law") == "partial"
+    assert set(live_sampled.values()) == {"full"}
     bs = mg.compile(mg.build_closed_loop(paper, controller="backstepping"))
     live = dict(zip([b.name for b in bs.blocks], bs.plan.inner_live(set())))
     assert not live["funnel"]  # the monitor: read by nothing, measured at the samples only
@@ -387,3 +390,105 @@ def test_grid_kernel_is_checked():
         mg.kernel_block(_ref_direct, inputs=["u"], outputs=["y"], grid=_ref_direct)
     with pytest.raises(mg.ValidationError, match="grid"):  # six arguments: not grid(t0, h, n, p, Y)
         mg.kernel_block(_ref_direct, inputs=[], outputs=["y"], grid=_delay_update)
+
+
+# ----------------------------------------------------------------------------- partial kernels
+@numba.njit
+def _slow_fast_out(t, x, u, p, y):
+    y[0] = u[0] + 0.5 * math.sin(3.0 * u[0]) + u[1]  # the output a held quantizer consumes
+    y[1] = p[0] * u[0]  # the one the state derivatives need
+
+
+@numba.njit
+def _slow_fast_partial(t, x, u, p, y):
+    y[1] = p[0] * u[0]
+
+
+@numba.njit
+def _hold_out(t, x, u, p, y):
+    y[0] = u[0]
+
+
+@numba.njit
+def _integrator_out(t, x, u, p, y):
+    y[0] = x[0]
+
+
+@numba.njit
+def _integrator_rhs(t, x, u, p, dx):
+    dx[0] = u[0] - x[0] - u[1]
+
+
+def _partial_loop(with_partial):
+    """x' = u_q - x - g x with u_q the held copy of y0 = x + 0.5 sin 3x + x, g x read by the state."""
+    part = (["y1"], _slow_fast_partial, ["xin"]) if with_partial else None
+    law = mg.kernel_block(_slow_fast_out, inputs=["xin", "xin2"], outputs=["y0", "y1"], params={"g": 0.7},
+                          name="law", partial=part)
+    q = mg.kernel_block(_hold_out, inputs=["y0"], outputs=["u_q[0]"], name="quant")
+    plant = mg.kernel_block(_integrator_out, _integrator_rhs, inputs=["u_q[0]", "y1"], outputs=["xout"],
+                            states=["x"], x0=[1.0], feedthrough=False, name="plant")
+    return ct.interconnect([plant, law, q], connections=[["law.xin", "plant.xout"], ["law.xin2", "plant.xout"],
+                                                         ["quant.y0", "law.y0"], ["plant.u_q[0]", "quant.u_q[0]"],
+                                                         ["plant.y1", "law.y1"]],
+                           inplist=[], outlist=["plant.xout", "law.y0", "law.y1"], name="partial_loop")
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_a_partial_kernel_changes_no_number_and_is_used_only_where_it_covers_the_need(mode):
+    with_p, without = _partial_loop(True), _partial_loop(False)
+    cd = mg.compile(with_p)
+    live = dict(zip([b.name for b in cd.blocks], cd.plan.inner_live(set(cd.plan.hold_idx))))
+    assert live["law"] == "partial" and live["quant"] is None
+    assert dict(zip([b.name for b in cd.blocks], cd.plan.inner_live(set())))["law"] == "full"
+    src = cd.plan.source(cd.key)
+    inner = src[src.index("def evaluate_inner"):src.index("def capture")]
+    assert "partial(t" in inner and "partial(t" not in src[:src.index("def evaluate_inner")]
+    a = mg.simulate(with_p, T=0.5, dt=1e-3, mode=mode, hold=["quant.u_q[0]"])
+    b = mg.simulate(without, T=0.5, dt=1e-3, mode=mode, hold=["quant.u_q[0]"])
+    np.testing.assert_array_equal(a.outputs, b.outputs)
+    # the sample instants use out: y0 is recorded, and the state follows its closed form in the
+    # sampled mode over one step: x' = c - 1.7 x with c = y0 held
+    x0, h = 1.0, 1e-3
+    c = 2 * x0 + 0.5 * math.sin(3.0 * x0)
+    assert a.outputs[0, 1] == c
+    if mode == "sampled":
+        exact = c / 1.7 + (x0 - c / 1.7) * math.exp(-1.7 * h)
+        assert abs(a.outputs[1, 0] - exact) < 1e-13  # RK4's error at h = 1e-3: (1.7 h)^5 / 120
+
+
+def test_partial_kernel_is_checked():
+    common = dict(inputs=["xin", "xin2"], outputs=["y0", "y1"], params={"g": 0.7}, name="law")
+    with pytest.raises(mg.ValidationError, match="law.partial"):
+        mg.kernel_block(_slow_fast_out, partial=(["nope"], _slow_fast_partial), **common)
+    with pytest.raises(mg.ValidationError, match="law.partial"):
+        mg.kernel_block(_slow_fast_out, partial=(["y1"], _delay_update), **common)  # six arguments: not out(t, x, u, p, y)
+    with pytest.raises(mg.ValidationError, match="law.partial"):
+        mg.kernel_block(_slow_fast_out, partial=(["y1"], _slow_fast_partial.py_func), **common)  # not numba
+    with pytest.raises(mg.ValidationError, match="feedthrough"):
+        mg.kernel_block(_slow_fast_out, partial=(["y1"], _slow_fast_partial, ["xin2"]),
+                        feedthrough=["xin"], **common)
+    with pytest.raises(mg.ValidationError, match="law.partial"):
+        mg.kernel_block(_slow_fast_out, partial=_slow_fast_partial, **common)
+
+
+def test_the_toolbox_partial_kernels_write_what_out_writes(paper):
+    rng = np.random.default_rng(7)
+    seen = set()
+    for controller, estimator, quantizer in STRUCTURES:
+        for b in mg.build_closed_loop(paper, controller, estimator, quantizer).syslist:
+            if b.partial_kernel is None:
+                continue
+            seen.add(b.kind)
+            p = b.record.pack()
+            for _ in range(50):
+                x, u = rng.normal(size=b.nstates), rng.normal(scale=3.0, size=b.ninputs)
+                y_full, y_part = np.zeros(b.noutputs), np.full(b.noutputs, np.nan)
+                b.out_kernel(0.1, x, u, p, y_full)
+                u_masked = np.full(b.ninputs, np.nan)  # the partial reads only its feedthrough
+                u_masked[list(b.partial_feedthrough)] = u[list(b.partial_feedthrough)]
+                b.partial_kernel(0.1, x, u_masked, p, y_part)
+                idx = list(b.partial_outputs)
+                np.testing.assert_array_equal(y_part[idx], y_full[idx])
+                if b.kind == "ppc_law":  # e_v = x_v - abar, by hand
+                    np.testing.assert_array_equal(y_part[2:4], u[0:2] - u[2:4])
+    assert seen == {"ppc_law"}

@@ -22,7 +22,7 @@ def check_config(cfg) -> None:
 
 def toolbox_block(cfg, *, kind: str, names, packer, out, rhs=None, init=None, inputs, outputs, states=(),
                   name: str, feedthrough=None, x0_of=None, limits=None, enforce_limits=True,
-                  update=None, grid=None) -> KernelBlock:
+                  update=None, grid=None, partial=None) -> KernelBlock:
     """A block of the toolbox: a :class:`KernelBlock` whose record reads ``cfg`` by flat names.
 
     ``x0_of(cfg)`` gives the initial state of a configuration (a batch packs it per scenario).
@@ -31,7 +31,8 @@ def toolbox_block(cfg, *, kind: str, names, packer, out, rhs=None, init=None, in
     blk = KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
                       record=ConfigRecord(cfg, names, packer), name=name,
                       x0=None if x0_of is None else x0_of(cfg), feedthrough=feedthrough, init=init,
-                      limits=limits, enforce_limits=enforce_limits, kind=kind, update=update, grid=grid)
+                      limits=limits, enforce_limits=enforce_limits, kind=kind, update=update, grid=grid,
+                      partial=partial)
     blk.x0_of = x0_of
     return blk
 

@@ -50,16 +50,27 @@ def ppc_out(t, x, u, p, y):
         y[4 + i] = v
 
 
+@kernel
+def ppc_error(t, x, u, p, y):
+    """The law's ``e_v = x_v - abar`` alone (its outputs 2, 3): what the estimator's adaptation reads."""
+    for i in range(2):
+        y[2 + i] = u[i] - u[2 + i]
+
+
 def ppc_law(cfg, name: str = "law"):
     """The quantized law (45) with the auxiliary control (43).
 
     Inputs ``x_v, abar, abar_dot, F_hat``; outputs ``u, e_v, v`` with ``e_v = x_v - abar``.
     The divisor ``g`` is ``1 - eta`` or ``1 - delta`` by ``cfg.law.gain_mode`` (erratum E2),
     derived from the block's parameters whenever they change.
+
+    ``e_v`` alone has a kernel of its own (``partial``): in the sampled mode the control is held
+    over the step, and the inner RK4 stages compute only the ``e_v`` that the adaptation (23) reads.
     """
     return toolbox_block(cfg, kind="ppc_law", names=NAMES, packer=pack, out=ppc_out,
                          inputs=vec(X_V) + vec(ABAR) + vec(ABAR_DOT) + vec(F_HAT),
-                         outputs=vec(U) + vec(E_V) + vec(V), name=name)
+                         outputs=vec(U) + vec(E_V) + vec(V), name=name,
+                         partial=(vec(E_V), ppc_error, vec(X_V) + vec(ABAR)))
 
 
 BS_NAMES = ("k1", "k2")

@@ -43,7 +43,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 6
+CODEGEN_VERSION = 7
 #: Steps per chunk of the table of the blocks of time alone (a grid kernel restarts from its
 #: direct formula at every chunk: its recurrence runs over at most 2 * TIME_CHUNK + 1 points).
 TIME_CHUNK = 128
@@ -271,38 +271,50 @@ class _Plan:
         self.x_off = list(system.state_offset)
         self.system = system
 
-    def inner_live(self, held: set) -> list[bool]:
-        """Per block: is its ``out`` needed at the inner RK4 stages when the signals ``held`` are held?
+    def inner_live(self, held: set) -> list:
+        """Per block: what of its ``out`` the inner RK4 stages need when the signals ``held`` are held.
 
-        Needed are the outputs that the state derivatives depend on, through the wiring, short of
-        a held signal (its value comes from the sample instant): a block with continuous states
-        (its ``rhs`` reads all its inputs, and its own outputs in the six-argument form), and every
-        block an output of which a needed block reads.
+        ``"full"`` (its ``out``), ``"partial"`` (its ``partial`` kernel: every output needed is one
+        of those it writes) or None (nothing). Needed are the outputs that the state derivatives
+        depend on, through the wiring, short of a held signal (its value comes from the sample
+        instant): every input of a block with continuous states (its ``rhs`` reads them all, and
+        all its own outputs in the six-argument form), and every input that a needed ``out`` (or
+        ``partial``) reads.
         """
         s, blocks = self.system, self.blocks
-        owner = []
+        owner, local = [], []
         for bi, b in enumerate(blocks):
             owner += [bi] * b.noutputs
-        live = [False] * len(blocks)
+            local += list(range(b.noutputs))
+        needed = [set() for _ in blocks]
+        mode = [None] * len(blocks)
         todo = []
+
+        def need(bi, outs):
+            new = set(outs) - needed[bi]
+            if new:
+                needed[bi] |= new
+                todo.append(bi)
 
         def reads(bi, inputs):
             for j in inputs:
                 for k in np.flatnonzero(s.connect_map[self.u_off[bi] + j]):
-                    if k not in held and not live[owner[k]]:
-                        live[owner[k]] = True
-                        todo.append(owner[k])
+                    if k not in held:
+                        need(owner[k], [local[k]])
 
         for bi, b in enumerate(blocks):
             if b.nstates and not b.has_memory:
-                if b.rhs_reads_outputs and not live[bi]:
-                    live[bi] = True
-                    todo.append(bi)
+                if b.rhs_reads_outputs:
+                    need(bi, range(b.noutputs))
                 reads(bi, range(b.ninputs))
         while todo:
             bi = todo.pop()
-            reads(bi, blocks[bi].feedthrough)
-        return live
+            b = blocks[bi]
+            m = "partial" if b.partial_kernel is not None and needed[bi] <= set(b.partial_outputs) else "full"
+            if m != mode[bi]:
+                mode[bi] = m
+                reads(bi, b.partial_feedthrough if m == "partial" else b.feedthrough)
+        return mode
 
     def key(self) -> str:
         s = self.system
@@ -332,7 +344,7 @@ class _Plan:
              f"NT, CH = {self.nt}, {TIME_CHUNK}", "NT1 = max(NT, 1)", ""]
         for bi, b in enumerate(blocks):
             L.append(f"k{bi}_out = _get({key!r}, {bi}, 'out')  # block '{b.name}' ({b.kind})")
-            for role in ("rhs", "init", "update", "grid"):
+            for role in ("rhs", "init", "update", "grid", "partial"):
                 if getattr(b, f"{role}_kernel") is not None:
                     L.append(f"k{bi}_{role} = _get({key!r}, {bi}, {role!r})")
 
@@ -352,6 +364,15 @@ class _Plan:
 
         live_c = self.inner_live(mem_held)
         live_s = self.inner_live(mem_held | sampled_held)
+
+        def inner_body(bi, b, m, body, ysl):
+            """A block's lines at the inner stages for its liveness ``m``, and the inputs they gather."""
+            if m == "partial" and bi not in self.t_col:
+                return (gather(bi, b, b.partial_feedthrough)
+                        + [f"k{bi}_partial(t, {args(bi, b)}, {ysl})"]), set(b.partial_feedthrough)
+            if m is not None:
+                return body, set(b.feedthrough)
+            return [], set()
 
         def gen_evaluate(variant):
             """One of the three evaluations of the diagram, as source lines.
@@ -384,16 +405,28 @@ class _Plan:
                 subst = [f"Y[{k}] = hbuf[{hslot[k]}]" for k in mem]
                 if smp:
                     subst += ["if sampled:"] + [f"    Y[{k}] = hbuf[{hslot[k]}]" for k in smp]
-                if live_c[bi] and live_s[bi]:
-                    E.append(f"    # {b.name} ({b.kind})")
-                    E += ["    " + line for line in body + subst]
-                elif live_c[bi]:
-                    E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages of the sampled mode")
-                    E.append("    if not sampled:")
-                    E += ["        " + line for line in body]
-                    E += ["    " + line for line in subst]
+
+                mc, ms = live_c[bi], live_s[bi]
+                bc, gc = inner_body(bi, b, mc, body, ysl)
+                bs, gs = inner_body(bi, b, ms, body, ysl)
+                what = {"full": "out", "partial": "partial out", None: "nothing"}
+                if mc == ms:
+                    gathered[bi] = gc  # (replaces the union above: the inner stages gather only these)
+                    E.append(f"    # {b.name} ({b.kind})" + ("" if mc == "full" else f": {what[mc]} at the inner stages"))
+                    E += ["    " + line for line in bc + subst]
                 else:
-                    E.append(f"    # {b.name} ({b.kind}): not needed at the inner stages")
+                    gathered[bi] = gc & gs
+                    E.append(f"    # {b.name} ({b.kind}): {what[mc]} at the inner stages of the continuous mode, "
+                             f"{what[ms]} in the sampled mode")
+                    if not bs:
+                        E.append("    if not sampled:")
+                        E += ["        " + line for line in bc]
+                    else:
+                        E.append("    if sampled:")
+                        E += ["        " + line for line in bs]
+                        if bc:
+                            E.append("    else:")
+                            E += ["        " + line for line in bc]
                     E += ["    " + line for line in subst]
             for bi, b in enumerate(blocks):
                 if b.nstates == 0:
@@ -678,7 +711,7 @@ def compile(system, *, hold=None) -> CompiledDiagram:
         kernels = {}
         for bi, b in enumerate(plan.blocks):
             kernels[(bi, "out")] = _inlined(b.out_kernel)
-            for role in ("rhs", "init", "update", "grid"):
+            for role in ("rhs", "init", "update", "grid", "partial"):
                 k = getattr(b, f"{role}_kernel")
                 if k is not None:
                     kernels[(bi, role)] = _inlined(k)
