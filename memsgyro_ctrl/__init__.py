@@ -10,10 +10,10 @@ The whole public API is re-exported here::
     mg.metrics.transmissions(res), mg.metrics.steady_std(res, t_from=0.5)
 """
 
-from . import blocks, kernels, metrics, presets, rate, signals
-from .batch import BatchResult, simulate_batch
-from .closed_loop import build_closed_loop, closed_loop_outputs, initial_state
-from .compiler import CompiledDiagram, compile
+import sys as _sys
+import types as _types
+
+from . import kernels, metrics, presets, rate, signals
 from .errors import (
     DivergenceError,
     FileFormatError,
@@ -23,7 +23,6 @@ from .errors import (
     SimulationError,
     ValidationError,
 )
-from .kernel_block import KernelBlock, kernel_block
 from .params import (
     Config,
     DisturbanceParams,
@@ -40,28 +39,66 @@ from .params import (
     SensorParams,
     nondimensionalize,
 )
-from .result import SimulationResult
-from .simulate import simulate
-from .sweeps import MonteCarloResult, SweepResult, monte_carlo, sweep
 
 __version__ = "0.1.0"
 
-# the heavier parts (matplotlib, pandas, the analysis) load when first used: mg.study, mg.analysis, mg.plotting
-_LAZY_SUBPACKAGES = ("plotting", "study", "analysis")
+# What needs python-control (most of the import's time: scipy.signal and matplotlib with it), and
+# the heavier parts (pandas, the analysis), load when first used: ``mg.simulate`` imports them,
+# ``import memsgyro_ctrl`` does not. Name -> (module, attribute or None for the module itself).
+_LAZY = {
+    "blocks": ("blocks", None),
+    "plotting": ("plotting", None),
+    "study": ("study", None),
+    "analysis": ("analysis", None),
+    "BatchResult": ("batch", "BatchResult"),
+    "simulate_batch": ("batch", "simulate_batch"),
+    "build_closed_loop": ("closed_loop", "build_closed_loop"),
+    "closed_loop_outputs": ("closed_loop", "closed_loop_outputs"),
+    "initial_state": ("closed_loop", "initial_state"),
+    "compiler": ("compiler", None),
+    "CompiledDiagram": ("compiler", "CompiledDiagram"),
+    "compile": ("compiler", "compile"),
+    "KernelBlock": ("kernel_block", "KernelBlock"),
+    "kernel_block": ("kernel_block", "kernel_block"),
+    "SimulationResult": ("result", "SimulationResult"),
+    "simulate": ("simulate", "simulate"),
+    "sweeps": ("sweeps", None),
+    "MonteCarloResult": ("sweeps", "MonteCarloResult"),
+    "SweepResult": ("sweeps", "SweepResult"),
+    "monte_carlo": ("sweeps", "monte_carlo"),
+    "sweep": ("sweeps", "sweep"),
+}
+
+
+# Two of those functions share their name with the module that defines them. Importing such a
+# module binds the module to the package's attribute; the package keeps the function there.
+_SHADOWED = ("simulate", "kernel_block")
+
+
+class _Package(_types.ModuleType):
+    def __setattr__(self, name, value):
+        if name in _SHADOWED and isinstance(value, _types.ModuleType):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+_sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name):
-    if name in _LAZY_SUBPACKAGES:
+    if name in _LAZY:
         import importlib
 
-        mod = importlib.import_module(f".{name}", __name__)
-        globals()[name] = mod
-        return mod
+        modname, attr = _LAZY[name]
+        mod = importlib.import_module(f".{modname}", __name__)
+        value = mod if attr is None else getattr(mod, attr)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'memsgyro_ctrl' has no attribute {name!r}")
 
 
 def __dir__():
-    return sorted(list(globals()) + list(_LAZY_SUBPACKAGES))
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [

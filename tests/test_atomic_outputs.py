@@ -524,10 +524,10 @@ def test_repeated_rows_are_dropped(reference, tmp_path):
 
 # ============================================================================ two writers
 HOLD = textwrap.dedent("""
-    import os, sys, time
+    import importlib, os, sys, time
     import memsgyro_ctrl as mg
     from memsgyro_ctrl.cli import main
-    sw = sys.modules["memsgyro_ctrl.sweeps.sweep"]
+    sw = importlib.import_module("memsgyro_ctrl.sweeps.sweep")
     real = sw.run_chunk
     go = sys.argv[1]
     def slow(payload):
