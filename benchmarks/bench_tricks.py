@@ -14,7 +14,9 @@ could build), and against the hand-written baseline (``_baseline.py``):
   inside the PPC block, evaluated at every stage, instead of blocks of time alone that the engine
   tabulates on the grid of stage times by their recurrences;
 - "reference without its recurrence": the reference as a user's block of time alone without a
-  grid kernel: still tabulated, by calls of its ``out`` at each distinct time.
+  grid kernel: still tabulated, by calls of its ``out`` at each distinct time;
+- "law without its partial kernel": the same law block without the kernel of ``e_v`` alone, so
+  that the sampled mode's inner stages evaluate the whole law (45) whose control is held.
 
 Each variant's time is printed with its ratio to the baseline and to the full engine; every
 variant's e_p is checked against the full engine's (1e-9 relative: they are the same equations).
@@ -73,12 +75,18 @@ def variants(cfg):
     cl = mg.build_closed_loop(cfg)
     no_rec = ct.interconnect([uref if s.name == "ref" else s for s in cl.syslist], inplist=[],
                              outlist=vec("e_p") + vec("u_q"), check_unused=False, name="ref_direct")
+    law = b.ppc_law(cfg)
+    whole = mg.KernelBlock(law.out_kernel, inputs=law.input_labels, outputs=law.output_labels, record=law.record,
+                           name="law", kind=law.kind)
+    no_partial = ct.interconnect([whole if s.name == "law" else s for s in cl.syslist], inplist=[],
+                                 outlist=vec("e_p") + vec("u_q"), check_unused=False, name="law_whole")
     return {
         "full engine": (mg.compile(cl), cfg),
         "no table quantizer": (mg.compile(mg.build_closed_loop(cfg, quantizer=uq)), cfg),
         "no basis recurrence": (mg.compile(mg.build_closed_loop(cfg.replace(centers=off))), cfg.replace(centers=off)),
         "time functions inside the blocks": (mg.compile(inside), cfg),
         "reference without its recurrence": (mg.compile(no_rec), cfg),
+        "law without its partial kernel": (mg.compile(no_partial), cfg),
     }
 
 
