@@ -492,3 +492,23 @@ def test_the_toolbox_partial_kernels_write_what_out_writes(paper):
                 if b.kind == "ppc_law":  # e_v = x_v - abar, by hand
                     np.testing.assert_array_equal(y_part[2:4], u[0:2] - u[2:4])
     assert seen == {"ppc_law"}
+
+
+def test_the_limited_outputs_are_structure(paper):
+    # the generated check tests the limited outputs by their constant indices: a block's limits(p)
+    # that names other outputs for other parameters is refused, not silently left unchecked
+    cl = mg.build_closed_loop(paper)
+    cd = mg.compile(cl)
+    P = cd.pack_config(paper)
+    idx, lo, hi, on = cd.limits(P)
+    assert [cd.signal_labels[k] for k in idx] == ["ppc.zeta[0]", "ppc.zeta[1]"] and on.all()
+    src = cd.plan.source(cd.key)
+    assert "bad |= not (Y[20] > mon_lo[0] and Y[20] < mon_hi[0])" in src
+    ppc = next(b for b in cl.syslist if b.name == "ppc")
+    full = ppc.limits
+    ppc.limits = lambda p: {k: v for k, v in full(p).items() if k.endswith("[0]")}
+    try:
+        with pytest.raises(mg.ValidationError, match="limits"):
+            cd.limits(P)
+    finally:
+        ppc.limits = full

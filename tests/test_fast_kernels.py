@@ -173,3 +173,13 @@ def test_table_quantizer_special_values():
     big = 10 * quantizers.log_level(float(quantizers.TABLE_CELLS + 40), 0.5, 0.9)
     assert quantizers.log_quantize_table(big, 0.5, 0.9, math.inf, tab) == quantizers.log_quantize(big, 0.5, 0.9,
                                                                                                   math.inf)
+
+
+@settings(max_examples=200, deadline=None)
+@given(um=st.sampled_from([1e-310, 3e-308, 1e-300, 1e-150]), d=LEVEL_RATIOS, levels=LEVELS,
+       scale=st.floats(1e-5, 1e5), sign=st.sampled_from([1.0, -1.0]))
+def test_table_quantizer_for_tiny_and_subnormal_magnitudes(um, d, levels, scale, sign):
+    # the cell's guess reads the float's exponent bits, which a subnormal has not: only the guess
+    tab = quantizers.log_table(um, d)
+    for u in (sign * um * scale, sign * um, sign * np.nextafter(um / (1 + (1 - d) / (1 + d)), 0.0)):
+        assert quantizers.log_quantize_table(u, um, d, levels, tab) == quantizers.log_quantize(u, um, d, levels), u

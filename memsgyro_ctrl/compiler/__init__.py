@@ -43,7 +43,7 @@ from ._loops import LOOPS
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
 
 #: Bumped when the generated code changes shape (part of every structure key).
-CODEGEN_VERSION = 7
+CODEGEN_VERSION = 11
 #: Steps per chunk of the table of the blocks of time alone (a grid kernel restarts from its
 #: direct formula at every chunk: its recurrence runs over at most 2 * TIME_CHUNK + 1 points).
 TIME_CHUNK = 128
@@ -266,6 +266,11 @@ class _Plan:
             self.t_col[bi] = c
             c += blocks[bi].noutputs
         self.nt = c
+        # the limited outputs (their indices are structure: the names a block's limits give)
+        self.mon = []
+        for bi, b in enumerate(blocks):
+            i, _, _ = b.limit_arrays(b.record.pack())
+            self.mon += [(int(k) + system.output_offset[bi], b.enforce_limits) for k in i]
         self.y_off = list(system.output_offset)
         self.u_off = list(system.input_offset)
         self.x_off = list(system.state_offset)
@@ -449,6 +454,22 @@ class _Plan:
 
         for variant in ("direct", "first", "inner"):
             L += gen_evaluate(variant)
+        # ok: the accepted point's fast check, index by constant index (check() says what failed)
+        L += ["", "", '@numba.njit(inline="always", **_JIT)', "def ok(x, Y, bound, mon_lo, mon_hi):",
+              "    bad = False"]
+        L += [f"    bad |= not abs(x[{j}]) <= bound" for j in range(self.nx)]
+        L += [f"    bad |= not abs(Y[{k}]) < math.inf" for k in range(self.ny)]
+        L += [f"    bad |= not (Y[{k}] > mon_lo[{m}] and Y[{k}] < mon_hi[{m}])"
+              for m, (k, enforced) in enumerate(self.mon) if enforced]
+        L += ["    return not bad"]
+        # record_y: the signals into row rec of out_y
+        L += ["", "", '@numba.njit(inline="always", **_JIT)', "def record_y(Y, out_y, rec):"]
+        L += [f"    out_y[rec, {k}] = Y[{k}]" for k in range(self.ny)] or ["    pass"]
+        # mirror: the signals copied, index by constant index, for the loops' checks and records,
+        # which index by variables; Y itself is then indexed only by constants (LLVM keeps its
+        # elements in registers, drops the stores nothing reads, and keeps them across calls of exp)
+        L += ["", "", '@numba.njit(inline="always", **_JIT)', "def mirror(Y, Yr):"]
+        L += [f"    Yr[{k}] = Y[{k}]" for k in range(self.ny)] or ["    pass"]
         # capture: the held signals at a sample instant (the memory blocks' outputs always)
         L += ["", "", '@numba.njit(inline="always", **_JIT)', "def capture(Y, hbuf, sampled):"]
         C = [f"    hbuf[{hslot[k]}] = Y[{k}]" for k in self.mem_hold_idx]
@@ -588,6 +609,12 @@ class CompiledDiagram:
             lo += list(a)
             hi += list(c)
             on += [b.enforce_limits] * len(i)
+        if [int(k) for k in idx] != [k for k, _ in self.plan.mon]:
+            names = [self.plan.blocks[bi].name for bi in range(len(self.blocks)) if self.blocks[bi].limits]
+            raise ValidationError("limits", [self.signal_labels[int(k)] for k in idx],
+                                  f"the outputs {[self.signal_labels[k] for k, _ in self.plan.mon]} "
+                                  "(the outputs a block's limits(p) names are structure: the same for every p)",
+                                  hint=f"blocks with limits: {names}")
         return (np.array(idx, np.int64), np.array(lo, float), np.array(hi, float), np.array(on, np.bool_))
 
     def x0(self, P: np.ndarray | None = None, t0: float = 0.0, cfg=None, x0=None) -> np.ndarray:

@@ -12,7 +12,11 @@ every ``rhs``: ``evaluate_first`` at a sample instant, ``evaluate_inner`` at the
 - the outputs of the blocks of time alone come from a table ``TB`` of their values on the grid of
   stage times, ``t_k + i dt/2``, filled (``fill_time``) every ``CH`` steps: row ``ti`` at the first
   stage, ``ti + 1`` at the two middle ones, ``ti + 2`` at the last.
-- ``check``: the status of an accepted point (non-finite state or signal, divergence, a limit).
+- ``ok`` (generated): the fast test of an accepted point, by constant indices (every state within
+  the bound, every signal finite, every enforced limit kept); only when it fails, ``check`` says
+  what failed (non-finite state or signal, divergence, a limit) on ``Yr``, a copy of the signals
+  (``mirror``, generated) that the loops index by variables. ``record_y`` (generated) writes the
+  signals of a recorded point. The signal vector ``Y`` is thus indexed by constants only.
 - ``run_one`` / ``run_metrics``: one scenario, recording every ``stride``-th point, or only the
   figures of merit; ``run_batch`` / ``run_batch_metrics``: over a leading batch axis on threads.
 
@@ -43,17 +47,17 @@ def advance(t, dt, x, P, uext, sampled, hbuf, k1, k2, k3, k4, xs, Y, U, TB, ti):
         x[j] += dt / 6.0 * k4[j]
 
 
-@numba.njit(**_JIT)
+@numba.njit(inline="always", **_JIT)
 def check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on):
-    # a branch-free pass first (v * 0 is NaN exactly when v is NaN or inf), the detailed one only on need
-    acc = 0.0
-    big = False
+    # a branch-free pass first, the detailed one only on need: a comparison with NaN is false, so
+    # "not |v| <= bound" is a state that is NaN, infinite or beyond the bound, "not |v| < inf" a
+    # signal that is NaN or infinite (an OR of flags: no chain of floating-point additions)
+    bad = False
     for j in range(NX):
-        acc += x[j] * 0.0
-        big |= abs(x[j]) > bound
+        bad |= not abs(x[j]) <= bound
     for j in range(NY):
-        acc += Y[j] * 0.0
-    if acc == 0.0 and not big:
+        bad |= not abs(Y[j]) < math.inf
+    if not bad:
         for m in range(mon_idx.shape[0]):
             if mon_on[m]:
                 v = Y[mon_idx[m]]
@@ -83,13 +87,13 @@ def scratch(x0, P_in):
     arrays live in the loop's frame: see _stack.py), and the table of the functions of time."""
     return (stack_copy(x0, NX1), stack_copy(P_in, NP1), stack_empty(NX1), stack_empty(NX1), stack_empty(NX1),
             stack_empty(NX1), stack_empty(NX1), stack_zeros(NY1), stack_zeros(NU1), stack_zeros(NH1),
-            stack_zeros(NM1), np.empty((2 * CH + 1, NT1)))
+            stack_zeros(NM1), np.empty((2 * CH + 1, NT1)), stack_zeros(NY1))
 
 
 @numba.njit(**_JIT)
 def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
             out_x, out_y, info):
-    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB = scratch(x0, P_in)
+    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB, Yr = scratch(x0, P_in)
     rec = 0
     for k in range(n_steps + 1):
         t = t0 + k * dt
@@ -97,12 +101,14 @@ def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mo
         if NT > 0 and k % CH == 0:
             fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
         evaluate_first(t, x, P, uext, k1, Y, U, TB, ti)
-        status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
+        status, where, val = 0, 0, 0.0
+        if not ok(x, Y, bound, mon_lo, mon_hi):
+            mirror(Y, Yr)
+            status, where, val = check(x, Yr, bound, mon_idx, mon_lo, mon_hi, mon_on)
         if status != 0 or k % stride == 0 or k == n_steps:
             for j in range(NX):
                 out_x[rec, j] = x[j]
-            for j in range(NY):
-                out_y[rec, j] = Y[j]
+            record_y(Y, out_y, rec)
             rec += 1
         if status != 0:
             info[0] = status
@@ -125,7 +131,7 @@ def run_one(x0, P_in, uext, t0, dt, n_steps, stride, bound, sampled, mon_idx, mo
 @numba.njit(**_JIT)
 def run_metrics(x0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx, mon_lo, mon_hi, mon_on,
                 trans_idx, acc_idx, peak_idx, out):
-    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB = scratch(x0, P_in)
+    x, P, xs, k1, k2, k3, k4, Y, U, hbuf, xm, TB, Yr = scratch(x0, P_in)
     na = acc_idx.shape[0]
     nt = trans_idx.shape[0]
     nm = mon_idx.shape[0]
@@ -148,34 +154,36 @@ def run_metrics(x0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, mon_idx
         if NT > 0 and k % CH == 0:
             fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB)
         evaluate_first(t, x, P, uext, k1, Y, U, TB, ti)
+        mirror(Y, Yr)
         steady = t >= t_from - 1e-12
         if steady:
             cnt += 1
         for m in range(nm):
-            v = Y[mon_idx[m]]
+            v = Yr[mon_idx[m]]
             mg = min(mon_hi[m] - v, v - mon_lo[m])
             if not mg >= margin[m]:  # NaN propagates
                 margin[m] = mg
         for m in range(npk):
-            au = abs(Y[peak_idx[m]])
+            au = abs(Yr[peak_idx[m]])
             if not au <= peak[m]:
                 peak[m] = au
         if steady:
             for m in range(na):
-                e = Y[acc_idx[m]]
+                e = Yr[acc_idx[m]]
                 d = e - mean[m]
                 mean[m] += d / cnt
                 m2[m] += d * (e - mean[m])
                 if not abs(e) <= emax[m]:
                     emax[m] = abs(e)
-        status, where, val = check(x, Y, bound, mon_idx, mon_lo, mon_hi, mon_on)
+        if not ok(x, Y, bound, mon_lo, mon_hi):
+            status, where, val = check(x, Yr, bound, mon_idx, mon_lo, mon_hi, mon_on)
         if status != 0:
             k_last = k
             break
         if k == n_steps:
             break
         for m in range(nt):
-            q = Y[trans_idx[m]]
+            q = Yr[trans_idx[m]]
             if k == 0 or q != prev[m]:
                 trans[m] += 1.0
             prev[m] = q

@@ -7,6 +7,8 @@ from __future__ import annotations
 import functools
 import math
 
+import numpy as np
+
 from ._jit import kernel
 
 #: Integer codes of the quantizers in the fast engine.
@@ -113,8 +115,8 @@ def log_table(u_min, level_ratio) -> "np.ndarray":
 def log_quantize_table(u, u_min, level_ratio, levels, tab):
     """:func:`log_quantize` by a table of the cells' edges (:func:`log_table`): no ``log``, no ``pow``.
 
-    The cell is guessed from the float's binary exponent (``frexp``, and a chord of log2 on the
-    mantissa, within a cell or two) and settled by exact comparisons with the tabulated edges, the
+    The cell is guessed from the float's binary exponent and mantissa (read off its bits, and a
+    chord of log2 on the mantissa, within a cell or two) and settled by exact comparisons with the tabulated edges, the
     same comparisons :func:`log_level_index` makes: the same level for every ``u``, including at the
     cell edges. Above the table's cells (``|u|`` beyond cell ``TABLE_CELLS``, with more levels
     than that) it defers to :func:`log_quantize`.
@@ -128,8 +130,12 @@ def log_quantize_table(u, u_min, level_ratio, levels, tab):
             q = tab[T + int(levels)]
             return q if u > 0 else -q
         return log_quantize(u, u_min, level_ratio, levels)
-    m, e = math.frexp(a)  # a = m 2^e, m in [0.5, 1)
-    g = ((e - 2.0 + 2.0 * m) - tab[2 * T + 1]) * tab[2 * T + 2]
+    # a = m 2^e with m in [0.5, 1), read off the float's bits (frexp without the call): the biased
+    # exponent field is e + 1022, the mantissa with the exponent field of 0.5 is m. Only the guess
+    # depends on it (a subnormal a guesses low), never the level: the comparisons below settle it.
+    bits = np.float64(a).view(np.int64)
+    m = np.int64((bits & 0xFFFFFFFFFFFFF) | 0x3FE0000000000000).view(np.float64)
+    g = ((((bits >> 52) & 0x7FF) - 1024.0 + 2.0 * m) - tab[2 * T + 1]) * tab[2 * T + 2]
     r = int(g) + 1
     if r < 1:
         r = 1
