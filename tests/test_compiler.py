@@ -457,7 +457,7 @@ def test_a_partial_kernel_changes_no_number_and_is_used_only_where_it_covers_the
 
 
 def test_partial_kernel_is_checked():
-    common = dict(inputs=["xin", "xin2"], outputs=["y0", "y1"], params={"g": 0.7}, name="law")
+    common = {"inputs": ["xin", "xin2"], "outputs": ["y0", "y1"], "params": {"g": 0.7}, "name": "law"}
     with pytest.raises(mg.ValidationError, match="law.partial"):
         mg.kernel_block(_slow_fast_out, partial=(["nope"], _slow_fast_partial), **common)
     with pytest.raises(mg.ValidationError, match="law.partial"):
@@ -500,7 +500,7 @@ def test_the_limited_outputs_are_structure(paper):
     cl = mg.build_closed_loop(paper)
     cd = mg.compile(cl)
     P = cd.pack_config(paper)
-    idx, lo, hi, on = cd.limits(P)
+    idx, _, _, on = cd.limits(P)
     assert [cd.signal_labels[k] for k in idx] == ["ppc.zeta[0]", "ppc.zeta[1]"] and on.all()
     src = cd.plan.source(cd.key)
     assert "bad |= not (Y[20] > mon_lo[0] and Y[20] < mon_hi[0])" in src
