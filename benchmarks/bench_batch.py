@@ -6,8 +6,10 @@ Scenario-seconds per wall second (B * T / wall time) of ``simulate_batch(record=
 at B = 1, 100, 1000 on the 1 s study (dt = 1e-4, sampled mode, the paper preset with Omega_z
 drawn within +-20 %), on numba's threads (``parallel=True``, as many as cores) and on one
 thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s;
-last, B = 1000 in both modes against the single-thread throughput of the hand-written loop
-(``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous).
+then B = 1000 in both modes against the single-thread throughput of the hand-written loop
+(``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous); last, a
+Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
+10,000; 0 skips it), in the sampled mode.
 """
 
 from __future__ import annotations
@@ -89,6 +91,15 @@ def main() -> int:
         thr, thr_base = 1000 / w, 1.0 / base
         print(f"   {mode:10s}: baseline {thr_base:6.1f} scenario-s/s on one thread; batch {thr:7.1f} scenario-s/s "
               f"= {thr / thr_base:5.2f}x it (target {target:.0f}x)")
+    runs = int(sys.argv[sys.argv.index("--mc-runs") + 1]) if "--mc-runs" in sys.argv else 10000
+    if runs:
+        print(f"\n-- mg.monte_carlo of the 1 s study, {runs} runs, sampled mode")
+        spread = {"K": 0.05, "D": 0.2, "Omega_z": 0.2, "disturbance": 0.1}
+        mg.monte_carlo(cfg, spread, 4, seed=1, T=0.01, dt=DT, mode="sampled")  # compiled above; warm
+        t0 = time.perf_counter()
+        mc = mg.monte_carlo(cfg, spread, runs, seed=1, T=1.0, dt=DT, mode="sampled")
+        w = time.perf_counter() - t0
+        print(f"   {runs} runs in {w:6.1f} s = {runs / w:6.1f} scenario-s/s ({mc.in_funnel_share:.3f} of them in the funnel)")
     return 0
 
 

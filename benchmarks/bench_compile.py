@@ -5,7 +5,8 @@ Run: ``python benchmarks/bench_compile.py``
 Each measurement is a fresh Python subprocess with ``NUMBA_CACHE_DIR`` and
 ``MEMSGYRO_CACHE_DIR`` (where the generated modules live) pointing at a new temporary directory
 (cold) or at the directory the cold run filled (cached). The child reports the time to import
-the toolbox and the time of the first call of ``simulate`` (the 0.01 s paper run, PPC + MLP +
+the toolbox, the time of its first use of the simulation API (which imports python-control, with
+scipy.signal and matplotlib: ``import memsgyro_ctrl`` leaves them until then) and the time of the first call of ``simulate`` (the 0.01 s paper run, PPC + MLP +
 log quantizer), of ``simulate_batch(record="metrics")``, and of ``simulate`` on a new structure
 (the paper's loop with a user's dead-band quantizer block), each minus the time of the same call
 once compiled, i.e. the compile (or cache load) time.
@@ -27,6 +28,9 @@ import time
 t0 = time.perf_counter()
 import memsgyro_ctrl as mg
 t_import = time.perf_counter() - t0
+t0 = time.perf_counter()
+mg.simulate, mg.simulate_batch, mg.build_closed_loop, mg.kernel_block
+t_use = time.perf_counter() - t0
 cfg = mg.presets.paper()
 def first_and_again(fn):
     t0 = time.perf_counter(); fn(); a = time.perf_counter() - t0
@@ -44,7 +48,7 @@ def user():
                         name="quant")
     mg.simulate(mg.build_closed_loop(cfg, quantizer=q), T=0.01, dt=1e-4, mode="sampled")
 usr = first_and_again(user)
-print(t_import, sim, bat, usr)
+print(t_import, t_use, sim, bat, usr)
 """
 
 
@@ -55,7 +59,7 @@ def _child(cache_dir):
         with open(src, "w") as fh:
             fh.write(_CHILD)
         out = subprocess.run([sys.executable, src], env=env, capture_output=True, text=True, check=True, cwd=work)
-    return [float(v) for v in out.stdout.split()[-4:]]
+    return [float(v) for v in out.stdout.split()[-5:]]
 
 
 def main() -> int:
@@ -63,10 +67,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         cold = _child(d)
         cached = [_child(d) for _ in range(2)][-1]
-    for label, (imp, sim, bat, usr) in (("cold  ", cold), ("cached", cached)):
-        print(f"   {label}: import {imp:6.2f} s   first simulate() +{sim:6.2f} s   "
-              f"first simulate_batch(record='metrics') +{bat:6.2f} s   a new structure (user block) +{usr:6.2f} s   "
-              f"total {imp + sim + bat + usr:6.2f} s")
+    for label, (imp, use, sim, bat, usr) in (("cold  ", cold), ("cached", cached)):
+        print(f"   {label}: import {imp:6.2f} s   first use (python-control) +{use:5.2f} s   "
+              f"first simulate() +{sim:6.2f} s   first simulate_batch(record='metrics') +{bat:6.2f} s   "
+              f"a new structure (user block) +{usr:6.2f} s   total {imp + use + sim + bat + usr:6.2f} s")
+    print(f"   cached, compile alone (the three first calls): {sum(cached[2:]):.2f} s")
     print(f"   cold / cached (total): {sum(cold) / sum(cached):.1f}x")
     return 0
 
