@@ -37,7 +37,8 @@ def test_full_batch_equals_single_runs(scenarios, mode):
 
 
 @pytest.mark.parametrize("mode", ["continuous", "sampled"])
-@pytest.mark.parametrize("structure", [("ppc", "mlp", "log"), ("ppc", "rbf", "uniform"), ("backstepping", "mlp", None)])
+@pytest.mark.parametrize("structure", [("ppc", "mlp", "log"), ("ppc", "rbf", "uniform"), ("backstepping", "mlp", None),
+                                       ("ppc", "mlp", "hysteresis"), ("backstepping", "rbf", "event")])
 def test_metrics_in_the_loop_equal_metrics_of_single_runs(scenarios, mode, structure):
     ctrl, est, q = structure
     cfgs = scenarios[:3]
