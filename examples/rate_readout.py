@@ -22,13 +22,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from scipy import signal as sps  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from scipy import signal as sps
 
-import memsgyro_ctrl as mg  # noqa: E402
-from memsgyro_ctrl.blocks.rate import READOUT_BANDWIDTH_TAU  # noqa: E402
+import memsgyro_ctrl as mg
+from memsgyro_ctrl.blocks.rate import READOUT_BANDWIDTH_TAU
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else tempfile.mkdtemp(prefix="memsgyro_"))
 out.mkdir(parents=True, exist_ok=True)

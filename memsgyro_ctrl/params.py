@@ -25,6 +25,7 @@ from .kernels.quantizers import log_level, sector_bound
 __all__ = [
     "EVENT_COMPARE",
     "GAIN_MODES",
+    "RATE_PROFILES",
     "Config",
     "DSCParams",
     "DisturbanceParams",
@@ -34,7 +35,6 @@ __all__ = [
     "PhysicalGyro",
     "PlantParams",
     "QuantizerParams",
-    "RATE_PROFILES",
     "RateProfile",
     "ReadoutParams",
     "ReferenceParams",

@@ -574,10 +574,9 @@ def bandwidth(res, *, reference=None, t_step=None, step=None, signal: str = "Ome
     """
     _check_result(res)
     cfg = res.config
-    if t_step is None or step is None:
-        if cfg is None or cfg.rate.kind != "step":
-            raise ValidationError("res", "a run without a configured rate step", "a run of rate_profile='step', or "
-                                  "t_step= and step= given")
+    if (t_step is None or step is None) and (cfg is None or cfg.rate.kind != "step"):
+        raise ValidationError("res", "a run without a configured rate step", "a run of rate_profile='step', or "
+                              "t_step= and step= given")
     t_step = cfg.rate.t0 if t_step is None else _number("t_step", t_step)
     step = cfg.rate.amp if step is None else _number("step", step)
     if step == 0:

@@ -127,7 +127,7 @@ def test_hysteresis_block_by_hand(paper):
     """u crossing the edge between levels 14 and 15 of (5) (u_min 0.5, d 0.9) back and forth: the LQ
     switches at every crossing, the hysteresis (m = 0.2) only once u is a fifth of a cell beyond it."""
     d, eta = 0.9, 0.1 / 1.9
-    L = lambda r: 0.5 * d ** (1 - r)  # noqa: E731
+    L = lambda r: 0.5 * d ** (1 - r)
     edge = L(14) / (1 - eta)  # upper edge of cell 14 = lower edge of cell 15: 2.0763
     w = d ** 0.2
     a = [2.0, edge * 1.001, edge * 0.999, edge * 1.001, edge / w * 1.001, edge * 0.999, edge * w * 0.999, 2.0]
@@ -146,7 +146,7 @@ def test_hysteresis_block_by_hand(paper):
 
 def test_event_sender_by_hand(paper):
     """Threshold 5 % of u at the last transmission, compare u: what is sent, sample by sample."""
-    L = lambda r: 0.5 * 0.9 ** (1 - r)  # noqa: E731   levels of (5); cells 13: (1.682, 1.869], 14: (1.869, 2.076]
+    L = lambda r: 0.5 * 0.9 ** (1 - r)  # levels of (5); cells 13: (1.682, 1.869], 14: (1.869, 2.076]
     u = [2.0, 2.07, 2.08, 2.07, 2.0999, 2.1001, 2.05, 1.88, 1.87, 1.86, 1.80]
     # k: 0 first sample, sent. 1-4: |u - 2.0| < 0.1 held (the LQ alternates 14/15). 5: |0.1001| > 0.1, Q = L(15)
     # sent, ref 2.1001. 6: |0.0501| <= 0.105 held. 7: |0.2201| > 0.105, Q = L(14) sent, ref 1.88. 8, 9: within

@@ -318,7 +318,7 @@ def test_allan_deviation_of_white_noise_and_by_hand():
     a = mg.metrics.allan_deviation(y, dt=0.01, taus=[0.01, 0.1, 1.0])
     np.testing.assert_allclose(a.taus, [0.01, 0.1, 1.0])
     for tau, ad in zip(a.taus, a.adev):
-        m = int(round(tau / 0.01))
+        m = round(tau / 0.01)
         assert ad == pytest.approx(_oadev_by_hand(y, m), rel=1e-9)
         assert ad == pytest.approx(0.02 / math.sqrt(m), rel=0.1)  # white rate noise: sigma / sqrt(tau / tau0)
     with pytest.raises(mg.ValidationError, match="dt"):
@@ -332,6 +332,6 @@ def test_allan_deviation_of_a_run(constant_runs):
     a = mg.metrics.allan_deviation(r, t_from=2.0, taus=[0.001, 0.01, 0.1])
     y = r.Omega_z_hat[r.window(2.0)]
     for tau, ad in zip(a.taus, a.adev):
-        assert ad == pytest.approx(_oadev_by_hand(y, int(round(tau / 1e-4))), rel=1e-9)
+        assert ad == pytest.approx(_oadev_by_hand(y, round(tau / 1e-4)), rel=1e-9)
     tau_min, ad_min = a.minimum
     assert ad_min == a.adev.min() and tau_min in a.taus

@@ -47,7 +47,7 @@ def _run(key, x0=None):
 
 @pytest.mark.parametrize("key", KEYS)
 def test_full_record_reproduces_the_fixture(key):
-    controller, estimator, quantizer, mode = _structure(key)
+    _controller, _estimator, quantizer, mode = _structure(key)
     res = _run(key)
     # the loop's own sensitivity to rounding: the same run from an initial state changed by 1e-15
     x0 = res.states[0] * (1.0 + 1e-15) + 1e-300

@@ -11,8 +11,18 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.estimators import (basis, basis_sq_norm, diagonal_grid, grid_basis, grid_gauss_sum, grid_ratio_step,
-                                  mlp_output, mlp_rate, rbf_output, rbf_rate)
+from ..kernels.estimators import (
+    basis,
+    basis_sq_norm,
+    diagonal_grid,
+    grid_basis,
+    grid_gauss_sum,
+    grid_ratio_step,
+    mlp_output,
+    mlp_rate,
+    rbf_output,
+    rbf_rate,
+)
 from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
 from ._common import toolbox_block
 

@@ -49,7 +49,7 @@ RHO_FLOOR = 2.2250738585072014e-308
 def out_given_funnel(t, x, u, p, y):
     """(12), (18), (26) on both axes with the funnel an input: ``e_p, zeta, z, alpha``."""
     for i in range(2):
-        rho = RHO_FLOOR if u[6 + i] < RHO_FLOOR else u[6 + i]  # a NaN passes (and is reported)
+        rho = RHO_FLOOR if u[6 + i] < RHO_FLOOR else u[6 + i]  # noqa: FURB136 - a NaN passes (and is reported)
         e_p, zeta, z, alpha = ppc_in_funnel(u[i], u[2 + i], u[4 + i], rho, u[8 + i], p[_EPSLO + i],
                                             p[_EPSUP + i], p[_K1 + i])
         y[i], y[2 + i], y[4 + i], y[6 + i] = e_p, zeta, z, alpha

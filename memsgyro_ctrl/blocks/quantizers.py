@@ -9,8 +9,16 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.quantizers import (TABLE_SIZE, event_triggers, hysteresis_index, log_quantize, log_quantize_table,
-                                  log_table, signed_level, uniform_quantize)
+from ..kernels.quantizers import (
+    TABLE_SIZE,
+    event_triggers,
+    hysteresis_index,
+    log_quantize,
+    log_quantize_table,
+    log_table,
+    signed_level,
+    uniform_quantize,
+)
 from ..signals import U_Q, U, vec
 from ._common import toolbox_block
 

@@ -345,7 +345,7 @@ class _Plan:
              f"NM, NP = {max([blocks[bi].nstates for bi in self.mem_blocks] or [0])}, {self.np}",
              "# the sizes of the loops' scratch arrays (never zero)",
              "NX1, NY1, NU1, NH1, NM1, NP1 = (max(n, 1) for n in (NX, NY, NU, NH, NM, NP))",
-             f"# outputs of the blocks of time alone, tabulated over chunks of CH steps",
+             "# outputs of the blocks of time alone, tabulated over chunks of CH steps",
              f"NT, CH = {self.nt}, {TIME_CHUNK}", "NT1 = max(NT, 1)", ""]
         for bi, b in enumerate(blocks):
             L.append(f"k{bi}_out = _get({key!r}, {bi}, 'out')  # block '{b.name}' ({b.kind})")

@@ -99,7 +99,7 @@ def _log_table(u_min: float, level_ratio: float):
     return tab
 
 
-def log_table(u_min, level_ratio) -> "np.ndarray":
+def log_table(u_min, level_ratio) -> np.ndarray:
     """The table of :func:`log_quantize_table` for one axis (plain Python, for packers).
 
     ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, log2 of the edge of cell 1,

@@ -28,8 +28,8 @@ import time
 from .. import _io
 from ..errors import ValidationError
 from ._output import MANIFEST, check_out, log_outcome, progress_bar, publish, write_manifest, write_tables
-from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
 from .rate import RATE_FULL, RATE_QUICK, RateSettings, RateStudy, rate_study, run_rate_study
+from .report import FIGURES, TABLES, claims, make_figures, make_tables, render_report
 from .runs import FULL, QUICK, Study, StudySettings, run_study, study_steps
 
 __all__ = [
@@ -39,9 +39,9 @@ __all__ = [
     "QUICK",
     "RATE_FULL",
     "RATE_QUICK",
+    "TABLES",
     "RateSettings",
     "RateStudy",
-    "TABLES",
     "Study",
     "StudySettings",
     "claims",

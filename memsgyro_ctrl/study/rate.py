@@ -31,7 +31,15 @@ from scipy import signal as sps
 from .. import _io, metrics, plotting
 from ..blocks.rate import READOUT_BANDWIDTH_TAU, READOUT_ORDER
 from ..errors import ValidationError
-from ._output import check_out, claims_markdown, log_outcome, progress_bar, publish, write_manifest, write_tables
+from ._output import (
+    check_out,
+    claims_markdown,
+    log_outcome,
+    progress_bar,
+    publish,
+    write_manifest,
+    write_tables,
+)
 from .rate_runs import (
     CALIBRATION_SEED_OFFSET,
     CHANNELS,
@@ -206,7 +214,7 @@ def pareto_table(channel_runs: pd.DataFrame) -> pd.DataFrame:
                "rate_error_uncalibrated": float(np.sqrt(np.mean(raw ** 2))),
                "rms_e_p[0]": float(rate["rms_e_p[0]"].mean()), "rms_e_p[1]": float(rate["rms_e_p[1]"].mean()),
                "funnel_margin": float(np.nanmin(g[["funnel_margin[0]", "funnel_margin[1]"]].to_numpy())),
-               "all_in_funnel": bool(g["completed"].all()), "seeds": int(len(rate))}
+               "all_in_funnel": bool(g["completed"].all()), "seeds": len(rate)}
         rows.append(row)
     df = pd.DataFrame(rows)
     for col, yc in (("front_rate", "rate_error"), ("front_drive", "rms_e_p[0]"), ("front_sense", "rms_e_p[1]")):
@@ -302,8 +310,8 @@ def rate_claims(study: RateStudy, tabs: dict) -> list[dict]:
                             f"({last / peak:.2f} of the peak)."})
     # 5, 6. the paper's study with exact measurements
     pt = tabs["paper_channels"].set_index("channel")
-    for name, what in (("hysteresis", "The hysteresis LQ (default margin)"), ("event", "The event-triggered sender "
-                                                                                       "(default threshold)")):
+    for name, what in (("hysteresis", "The hysteresis LQ (default margin)"), ("event", ("The event-triggered sender "
+                                                                                        "(default threshold)"))):
         r = pt.loc[name]
         half = bool(r["fraction_of_lq[0]"] <= 0.5 and r["fraction_of_lq[1]"] <= 0.5)
         inside = bool(r["completed"] and min(r["funnel_margin[0]"], r["funnel_margin[1]"]) > 0)
