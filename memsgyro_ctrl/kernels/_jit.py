@@ -13,6 +13,16 @@ import numba
 __all__ = ["kernel"]
 
 
-def kernel(fn):
-    """Compile ``fn`` with numba (nopython, cached on disk)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+def kernel(fn=None, *, inline: bool = False):
+    """Compile ``fn`` with numba (nopython, cached on disk).
+
+    ``@kernel(inline=True)``: numba inlines the function into every compiled caller (at its IR
+    level, ``inline="always"``), for helpers with loops that LLVM would leave as calls; array
+    arguments then cost no call and no reference counting. Called from Python it is the same function.
+    """
+    opts = dict(cache=True, nogil=True, error_model="numpy")
+    if inline:
+        opts["inline"] = "always"
+    if fn is None:
+        return lambda f: numba.njit(**opts)(f)
+    return numba.njit(**opts)(fn)
