@@ -76,7 +76,7 @@ def _hsq(x_p, x_v, p):
     return basis_sq_norm(x_p, x_v, _centers(p), p[_WIDTH])
 
 
-@kernel(inline=True)
+@kernel
 def _basis(x_p, x_v, p, h):
     """The basis (11) into ``h``: by the grid recurrence when the centres are an even diagonal grid."""
     if p[_GRID] != 0.0:

@@ -96,7 +96,7 @@ def _grid_down(r_up, q, kappa, us, d):
     return math.exp(-2.0 * kappa * (-2.0 * us * d + d * d))
 
 
-@kernel(inline=True)
+@kernel
 def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     """``sum_j exp(-kappa ||x - c_j||^2)`` over the grid ``c_j = (c0 + j d, c0 + j d)``, j < n,
     with ``q = grid_ratio_step(kappa, d)``. With ``kappa = 2/b^2`` it is ``||h||^2`` of (11)."""
@@ -118,7 +118,7 @@ def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     return s
 
 
-@kernel(inline=True)
+@kernel
 def grid_basis(x_p, x_v, n, c0, d, kappa, q, h):
     """The basis (11) ``h_j = exp(-kappa ||x - c_j||^2)`` (``kappa = 1/b^2``) on the grid, into ``h``."""
     js, base, r_up, us = _grid_start(x_p, x_v, n, c0, d, kappa)

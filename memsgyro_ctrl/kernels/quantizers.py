@@ -111,7 +111,7 @@ def log_table(u_min, level_ratio) -> np.ndarray:
     return _log_table(float(u_min), float(level_ratio)).copy()
 
 
-@kernel(inline=True)
+@kernel
 def log_quantize_table(u, u_min, level_ratio, levels, tab):
     """:func:`log_quantize` by a table of the cells' edges (:func:`log_table`): no ``log``, no ``pow``.
 
