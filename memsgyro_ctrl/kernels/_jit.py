@@ -20,7 +20,7 @@ def kernel(fn=None, *, inline: bool = False):
     level, ``inline="always"``), for helpers with loops that LLVM would leave as calls; array
     arguments then cost no call and no reference counting. Called from Python it is the same function.
     """
-    opts = dict(cache=True, nogil=True, error_model="numpy")
+    opts = {"cache": True, "nogil": True, "error_model": "numpy"}
     if inline:
         opts["inline"] = "always"
     if fn is None:
