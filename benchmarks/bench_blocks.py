@@ -11,9 +11,11 @@ up to the whole: read them as where the arithmetic is, not as a budget.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -45,18 +47,26 @@ def main() -> int:
     res = mg.simulate(cfg, T=0.5, dt=1e-4, mode="sampled")
     x, t = np.ascontiguousarray(res.states[-1]), float(res.t[-1])
     mod = cd.module
-    src = open(mod.__file__, encoding="utf-8").read()
-    inner = re.search(r"def evaluate_inner\(.*?\):\n(.*?)\n\n\n", src, re.S).group(1).split("\n")
+    with open(mod.__file__, encoding="utf-8") as fh:
+        src = fh.read()
+    inner = re.search(r"def evaluate_inner\(.*?\):\n(.*?)\n\n\n", src, re.DOTALL).group(1).split("\n")
     calls = list(dict.fromkeys(line.strip() for line in inner if re.match(r"\s+k\d+_(out|rhs|partial)\(", line)))
-    code = "import numba\nimport numpy as np\n"
+    code = f"import numba\nimport numpy as np\nfrom {mod.__name__} import *\n"
     for i, call in enumerate(calls):
         code += (f"@numba.njit\ndef f{i}(t, x, P, Y, U, dx, n):\n    for _ in range(n):\n        t += 1e-9\n"
                  f"        {call}\n    return dx[0] + Y[0]\n")
     code += ("@numba.njit\ndef whole(t, x, P, Y, U, dx, hbuf, TB, n, sampled):\n    uext = np.zeros(1)\n"
              "    for _ in range(n):\n        t += 1e-9\n        evaluate_inner(t, x, P, uext, dx, Y, U, sampled, hbuf, TB, 1)\n"
              "    return dx[0]\n")
-    ns = dict(vars(mod))
-    exec(compile(code, "<bench_blocks>", "exec"), ns)  # the benchmark's own loops around the module's functions
+    # the benchmark's own loops around the module's functions, as a module of their own
+    tmp = tempfile.mkdtemp(prefix="bench_blocks-")
+    path = os.path.join(tmp, "bench_blocks_loops.py")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(code)
+    spec = importlib.util.spec_from_file_location("bench_blocks_loops", path)
+    loops = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loops)
+    ns = vars(loops)
     Y, U, dx = np.zeros(cd.ny), np.zeros(mod.NU), np.zeros(cd.nx)
     TB = np.zeros((2 * mod.CH + 1, mod.NT))
     mod.fill_time(t, 5e-5, 2 * mod.CH + 1, P, TB)
