@@ -17,7 +17,7 @@ import memsgyro_ctrl as mg
 from memsgyro_ctrl.simulate import structure_diagram
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benchmarks"))
-from _fused import fused_inputs, fused_run  # noqa: E402
+from _fused import fused_inputs, fused_run
 
 T, DT = 0.06, 1e-4
 
