@@ -30,15 +30,16 @@ NAMES = ("centers", "width", "Gamma", "kappa")
 
 
 def layout(n: int) -> ParamLayout:
-    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), grid(5), centers(2n)]``.
+    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), grid(7), centers(2n)]``.
 
     ``grid`` is derived from the centres and the width by :func:`pack`: ``[1, c0, d, q(1/b^2),
-    q(2/b^2)]`` when the centres are the even diagonal grid ``(c0 + j d, c0 + j d)`` (the
-    toolbox's default; the basis then follows a recurrence in j, two ``exp`` per evaluation
+    q(2/b^2), 1/b^2, 2/b^2]`` when the centres are the even diagonal grid ``(c0 + j d, c0 + j d)``
+    (the toolbox's default; the basis then follows a recurrence in j, two ``exp`` per evaluation
     instead of n, :func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum`), else zeros (the
-    direct sum over any centres).
+    direct sum over any centres). ``1/b^2`` and ``2/b^2`` are the very numbers the kernels would
+    compute from ``width`` (the same division in double precision), computed once.
     """
-    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("grid", 5), ("centers", 2 * n))
+    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("grid", 7), ("centers", 2 * n))
 
 
 _L1 = layout(1)
@@ -49,10 +50,10 @@ def grid_of(centers, width) -> np.ndarray:
     """The ``grid`` field of :func:`layout` for these centres and width."""
     g = diagonal_grid(centers)
     if g is None:
-        return np.zeros(5)
+        return np.zeros(7)
     c0, d = g
     b2 = float(width) * float(width)
-    return np.array([1.0, c0, d, grid_ratio_step(1.0 / b2, d), grid_ratio_step(2.0 / b2, d)])
+    return np.array([1.0, c0, d, grid_ratio_step(1.0 / b2, d), grid_ratio_step(2.0 / b2, d), 1.0 / b2, 2.0 / b2])
 
 
 def pack(cfg) -> np.ndarray:
@@ -71,8 +72,7 @@ def _centers(p):
 def _hsq(x_p, x_v, p):
     """``||h(x)||^2`` of (11): by the grid recurrence when the centres are an even diagonal grid."""
     if p[_GRID] != 0.0:
-        w = p[_WIDTH]
-        return grid_gauss_sum(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], 2.0 / (w * w), p[_GRID + 4])
+        return grid_gauss_sum(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], p[_GRID + 6], p[_GRID + 4])
     return basis_sq_norm(x_p, x_v, _centers(p), p[_WIDTH])
 
 
@@ -80,8 +80,7 @@ def _hsq(x_p, x_v, p):
 def _basis(x_p, x_v, p, h):
     """The basis (11) into ``h``: by the grid recurrence when the centres are an even diagonal grid."""
     if p[_GRID] != 0.0:
-        w = p[_WIDTH]
-        grid_basis(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], 1.0 / (w * w), p[_GRID + 3], h)
+        grid_basis(x_p, x_v, int(p[_N]), p[_GRID + 1], p[_GRID + 2], p[_GRID + 5], p[_GRID + 3], h)
     else:
         basis(x_p, x_v, _centers(p), p[_WIDTH], h)
 
