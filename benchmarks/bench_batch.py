@@ -7,7 +7,9 @@ at B = 1, 100, 1000 on the 1 s study (dt = 1e-4, sampled mode, the paper preset 
 drawn within +-20 %), on numba's threads (``parallel=True``, as many as cores) and on one
 thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s;
 then B = 1000 in both modes against the single-thread throughput of the hand-written loop
-(``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous); last, a
+(``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous), and beside
+it the lane-wise reference ``_lanes.py`` (the same scenarios with the scenarios innermost, the
+toolbox's kernels compiled to AVX2 code: what SIMD gives, which the engine does not do yet); last, a
 Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
 10,000; 0 skips it), in the sampled mode.
 """
@@ -43,6 +45,48 @@ def _wall(cfgs, T, parallel=True, repeat=3, mode="sampled"):
         best = min(best, time.perf_counter() - t0)
     assert (out.metrics["status"] == "ok").all()
     return best
+
+
+def _lanes_against(cfg, cd, sampled, thr_base, thr_batch, B=1000, lanes=(16, 64)):
+    """The lane-wise reference (``_lanes.py``: the scenarios innermost, AVX2) on the same B scenarios:
+    first its numbers against the compiled diagram's on a few of them, then its throughput, on one
+    thread per group of lanes and on numba's threads."""
+    import numba
+    from _lanes import lanes_batch, lanes_inputs, lanes_run
+
+    cfgs = _cfgs(B)
+    Cl, grid, tabs = lanes_inputs(cfgs)
+    X0 = np.ascontiguousarray(np.stack([cd.x0(cd.pack_config(c), cfg=c)[:8] for c in cfgs], axis=1))
+    n = round(1.0 / DT)
+    k_from = n // 2
+    peak, stop = np.empty((2, B)), np.empty(B, dtype=np.int64)
+    check = [0, B // 2, B - 1]
+    E = np.empty((n + 1, 2, len(check)))
+    pk, st = np.empty((2, len(check))), np.empty(len(check), dtype=np.int64)
+    lanes_run(np.ascontiguousarray(Cl[:, check]), grid, tabs, np.ascontiguousarray(X0[:, check]), DT, n, sampled,
+              k_from, E, pk, st)
+    mode = "sampled" if sampled else "continuous"
+    worst = 0.0
+    for j, i in enumerate(check):
+        e_p = mg.simulate(cfgs[i], T=1.0, dt=DT, mode=mode).e_p
+        worst = max(worst, float(np.abs(E[:, :, j] - e_p).max() / np.abs(e_p).max()))
+    assert worst <= 1e-9 and (st == n + 1).all(), "the lanes give other numbers than the compiled diagram"
+    print(f"      lanes (the scenarios innermost, _lanes.py): e_p of {len(check)} of them within {worst:.1e} of the "
+          "compiled diagram's")
+    threads = numba.get_num_threads()
+    lanes_batch(Cl, grid, tabs, X0, DT, 2, sampled, lanes[0], 0, peak, stop)  # compile (the same array types)
+    for L in lanes:
+        row = []
+        for nt in (1, threads):
+            numba.set_num_threads(nt)
+            t0 = time.perf_counter()
+            lanes_batch(Cl, grid, tabs, X0, DT, n, sampled, L, k_from, peak, stop)
+            row.append(B / (time.perf_counter() - t0))
+        numba.set_num_threads(threads)
+        assert (stop == n + 1).all()
+        print(f"      lanes L = {L:3d}: one thread {row[0]:7.1f} scenario-s/s = {row[0] / thr_base:5.2f}x the baseline; "
+              f"{threads} threads {row[1]:7.1f} = {row[1] / thr_base:5.2f}x the baseline, {row[1] / thr_batch:4.2f}x "
+              "the batch")
 
 
 def main() -> int:
@@ -85,12 +129,13 @@ def main() -> int:
     for mode, target in (("sampled", 20.0), ("continuous", 12.0)):
         s = mode == "sampled"
         baseline_run(c, C, x0, DT, n, s, e)
-        base = best_of(lambda: baseline_run(c, C, x0, DT, n, s, e), repeat=7)[0]
+        base = best_of(lambda s=s: baseline_run(c, C, x0, DT, n, s, e), repeat=7)[0]
         _wall(_cfgs(2), 0.01, True, 1, mode)
         w = _wall(_cfgs(1000), 1.0, True, 1, mode)
         thr, thr_base = 1000 / w, 1.0 / base
         print(f"   {mode:10s}: baseline {thr_base:6.1f} scenario-s/s on one thread; batch {thr:7.1f} scenario-s/s "
               f"= {thr / thr_base:5.2f}x it (target {target:.0f}x)")
+        _lanes_against(cfg, cd, s, thr_base, thr)
     runs = int(sys.argv[sys.argv.index("--mc-runs") + 1]) if "--mc-runs" in sys.argv else 10000
     if runs:
         print(f"\n-- mg.monte_carlo of the 1 s study, {runs} runs, sampled mode")

@@ -101,7 +101,7 @@ def main(repeat: int = 9) -> int:
     e_base = np.zeros((n + 1, 2))
     for mode in ("continuous", "sampled"):
         s = mode == "sampled"
-        calls = {"baseline (hand-written)": lambda: baseline_run(c, C, x0b, DT, n, s, e_base)}
+        calls = {"baseline (hand-written)": lambda s=s: baseline_run(c, C, x0b, DT, n, s, e_base)}
         ref = mg.simulate(cd0, T=T, dt=DT, mode=mode).signal("e_p[0]")
         for name, (cd, vcfg) in var.items():
             res = mg.simulate(cd, T=T, dt=DT, mode=mode)
@@ -111,7 +111,7 @@ def main(repeat: int = 9) -> int:
             x0, lim = cd.x0(P, cfg=vcfg), cd.limits(P)
             ox, oy, info = np.zeros((n + 2, cd.nx)), np.zeros((n + 2, cd.ny)), np.zeros(6)
             ue = np.zeros(0)
-            calls[name] = (lambda cd=cd, P=P, x0=x0, lim=lim, ox=ox, oy=oy, info=info, ue=ue:
+            calls[name] = (lambda cd=cd, P=P, x0=x0, lim=lim, ox=ox, oy=oy, info=info, ue=ue, s=s:
                            cd.module.run_one(x0, P, ue, 0.0, DT, n, 1, 1e9, s, *lim, ox, oy, info))
         for fn in calls.values():
             fn()

@@ -1,0 +1,339 @@
+"""The paper's loop over L scenarios at once, the scenarios innermost: what SIMD gives on this machine.
+
+A reference of ``bench_batch.py``, like ``_baseline.py`` and ``_fused.py``, for one structure (PPC
+law (45), MLP (22)-(23), logarithmic quantizer (5), the paper's plant). Nothing in the toolbox
+imports it. Its state, inputs and parameters are arrays of shape ``(n, L)``: every equation is
+evaluated for lane 0..L-1 in a loop of its own, which LLVM compiles to AVX2 code, four scenarios
+per instruction. Three things make those loops vectorise, and the toolbox's engine has none of them
+yet:
+
+- ``exp`` and ``log`` without a call: :func:`vexp` and :func:`vlog` below, straight-line arithmetic
+  on the float's bits (the fdlibm algorithms, within 1 ulp; NaN, infinities, zero and subnormals
+  as the C library gives them). The C library's functions are calls, which LLVM cannot vectorise
+  (the vector math library numba would use, SVML, is not in the PyPI build of llvmlite);
+- the toolbox's kernels recompiled from their own source with ``math.exp`` and ``math.log``
+  replaced by those two (:func:`lanewise`) and inlined into the lane loops, so the kernels are
+  the toolbox's, equation by equation;
+- the grid sum of the basis (11) in a form with a fixed number of terms and no branch
+  (:func:`grid_gauss_sum_lanes`): from the nearest node both ways, every walk n - 1 long, the
+  terms past the grid's ends masked to zero. The toolbox's form walks exactly the nodes there are,
+  a loop of varying length per lane, which does not vectorise.
+
+The quantizer's table search (a loop of varying length) stays a scalar loop over the lanes, once
+per step in the sampled mode and at every stage in the continuous one.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numba
+import numpy as np
+from _fused import CHUNK, NT, _fill
+from llvmlite import ir
+from numba import types as nt
+from numba.core.registry import CPUDispatcher
+from numba.extending import intrinsic
+
+from memsgyro_ctrl.kernels.dsc import dsc_rate
+from memsgyro_ctrl.kernels.estimators import mlp_output, mlp_rate
+from memsgyro_ctrl.kernels.funnel import ppc_in_funnel
+from memsgyro_ctrl.kernels.law import auxiliary_control, quantized_law
+from memsgyro_ctrl.kernels.plant import lumped_disturbance, velocity_rate
+from memsgyro_ctrl.kernels.quantizers import log_quantize_table
+
+_JIT = {"inline": "always", "error_model": "numpy"}
+
+
+# ----------------------------------------------------------------------------- exp and log
+@intrinsic
+def _bits(typingctx, x):
+    """The IEEE 754 bits of a float64, as an int64."""
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return nt.int64(nt.float64), codegen
+
+
+@intrinsic
+def _float(typingctx, i):
+    """The float64 of these IEEE 754 bits."""
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return nt.float64(nt.int64), codegen
+
+
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
+_ROUND = 6755399441055744.0  # 1.5 * 2^52: x + _ROUND rounds x to an integer, in the low bits
+_E1, _E2, _E3, _E4, _E5 = (1.66666666666666019037e-01, -2.77777777770155933842e-03, 6.61375632143793436117e-05,
+                           -1.65339022054652515390e-06, 4.13813679705723846039e-08)
+
+
+@numba.njit(**_JIT)
+def vexp(x):
+    """``exp(x)`` in straight-line arithmetic (fdlibm's ``e_exp.c``: x = k ln2 + r, a rational
+    approximation of ``exp(r)``, ``2^k`` put into the exponent bits in two halves so that the
+    subnormal range comes out right). Within 1 ulp of the C library's; NaN stays NaN, overflow
+    gives inf, underflow 0."""
+    # selects, not min/max: numba's min and max are branches with NaN tests, which LLVM does not vectorise
+    xc = x if x > -746.0 else -746.0  # noqa: FURB136
+    xc = xc if xc < 710.0 else 710.0  # noqa: FURB136
+    kr = xc * _INV_LN2 + _ROUND
+    k = kr - _ROUND
+    ki = _bits(kr) - _bits(_ROUND)
+    hi = xc - k * _LN2_HI
+    lo = k * _LN2_LO
+    r = hi - lo
+    t = r * r
+    c = r - t * (_E1 + t * (_E2 + t * (_E3 + t * (_E4 + t * _E5))))
+    y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+    k1 = ki >> 1
+    y = y * _float((k1 + 1023) << 52) * _float((ki - k1 + 1023) << 52)
+    y = y if x > -745.2 else 0.0
+    return y if x == x else x  # noqa: PLR0124 (NaN)
+
+
+_L1, _L2, _L3, _L4, _L5, _L6, _L7 = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01,
+                                     2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01,
+                                     1.479819860511658591e-01)
+_MANT = 0x000FFFFFFFFFFFFF
+_ONE_BITS = 0x3FF0000000000000
+_TWO52_BITS = 0x4330000000000000  # 2^52: its low bits + an integer < 2^52 give that integer, + 2^52
+
+
+@numba.njit(**_JIT)
+def vlog(x):
+    """``log(x)`` in straight-line arithmetic (fdlibm's ``e_log.c``: x = 2^k (1 + f) with
+    sqrt(2)/2 <= 1 + f < sqrt(2), a polynomial in s = f / (2 + f)). Within 1 ulp of the C
+    library's; log(0) = -inf, log of a negative number or NaN is NaN, log(inf) = inf."""
+    sub = x < 2.2250738585072014e-308
+    xs = x * 18014398509481984.0 if sub else x  # 2^54: subnormals made normal
+    b = _bits(xs)
+    e = _float(_TWO52_BITS | (b >> 52)) - 4503599627371519.0  # the biased exponent - 1023, as a float
+    m = _float((b & _MANT) | _ONE_BITS)
+    big = m > 1.4142135623730951
+    m = 0.5 * m if big else m
+    k = (e + 1.0 if big else e) - (54.0 if sub else 0.0)
+    f = m - 1.0
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_L2 + w * (_L4 + w * _L6))
+    t2 = z * (_L1 + w * (_L3 + w * (_L5 + w * _L7)))
+    hfsq = 0.5 * f * f
+    y = k * _LN2_HI - ((hfsq - (s * (hfsq + t2 + t1) + k * _LN2_LO)) - f)
+    y = y if x < math.inf else x
+    y = y if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
+    return y if x == x else x  # noqa: PLR0124 (NaN)
+
+
+# ----------------------------------------------------------------------------- the toolbox's kernels, lane-wise
+_VMATH = types.ModuleType("vmath")
+_VMATH.__dict__.update({k: v for k, v in math.__dict__.items() if not k.startswith("__")})
+_VMATH.exp = vexp
+_VMATH.log = vlog
+_LANEWISE: dict = {}
+
+
+def lanewise(k):
+    """The kernel ``k`` recompiled from its own source, inlined (numba's ``inline="always"``), with
+    ``math.exp`` and ``math.log`` replaced by :func:`vexp` and :func:`vlog`, and every kernel it
+    calls treated alike. The same equation as ``k``, in code that a loop over lanes can vectorise."""
+    if k in _LANEWISE:
+        return _LANEWISE[k]
+    f = k.py_func
+    g = dict(f.__globals__)
+    for name in f.__code__.co_names:  # the globals the kernel's code reads
+        v = f.__globals__.get(name)
+        if v is math:
+            g[name] = _VMATH
+        elif isinstance(v, CPUDispatcher) and v.__module__.startswith("memsgyro_ctrl."):
+            g[name] = lanewise(v)
+    fn = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
+    _LANEWISE[k] = out = numba.njit(**_JIT)(fn)
+    return out
+
+
+_ppc = lanewise(ppc_in_funnel)
+_dsc = lanewise(dsc_rate)
+_mlp_rate = lanewise(mlp_rate)
+_mlp_out = lanewise(mlp_output)
+_aux = lanewise(auxiliary_control)
+_law = lanewise(quantized_law)
+_dist = lanewise(lumped_disturbance)
+_vel = lanewise(velocity_rate)
+
+#: The grid sum's walks, each this long at most: grids of up to GRID_MAX nodes.
+GRID_MAX = 10
+
+
+@numba.njit(**_JIT)
+def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
+    """The grid sum of :func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum` (``||h||^2`` of (11)
+    on the even diagonal grid, kappa = 2/b^2) with a fixed number of terms: from the node nearest
+    the peak up and down ``GRID_MAX - 1`` nodes each, the terms past the grid's ends masked to
+    zero. The same terms summed in another order (within a few ulp); no branch, no loop of varying
+    length. Grids of up to ``GRID_MAX`` nodes."""
+    m = 0.5 * (x_p + x_v)
+    delta = x_p - x_v
+    js = math.floor((m - c0) / d + 0.5)
+    js = js if js > 0.0 else 0.0  # noqa: FURB136 (selects, as in vexp)
+    js = js if js < n - 1.0 else n - 1.0  # noqa: FURB136
+    us = c0 + js * d - m
+    s = vexp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
+    ru = vexp(-2.0 * kappa * (2.0 * us * d + d * d))
+    rd = vexp(-2.0 * kappa * (d * d - 2.0 * us * d))
+    gu = s
+    gd = s
+    for k in range(1, GRID_MAX):
+        gu *= ru
+        ru *= q
+        gd *= rd
+        rd *= q
+        s += (gu if js + k < n else 0.0) + (gd if js - k >= 0.0 else 0.0)
+    return s
+
+
+# ----------------------------------------------------------------------------- the loop
+@numba.njit(**_JIT)
+def _axis(xp, xv, ab, W, xpd, xpd_dot, rho, rho_dot, C, b, l, n, grid, law):
+    """One axis of one lane at one stage: ``(abar', W', u, e_p, inside the funnel)`` (u = 0 without
+    the law). A function of its own so that its locals end with it: LLVM vectorises only a loop
+    whose values do not outlive an iteration."""
+    e_p, zeta, _z, alpha = _ppc(xp, xpd, xpd_dot, rho, rho_dot, C[b + 10, l], C[b + 9, l], C[b + 19, l])  # (12)-(26)
+    abd = _dsc(alpha, ab, C[b + 18, l])  # (27)
+    hsq = grid_gauss_sum_lanes(xp, xv, n, grid[1], grid[2], grid[3], grid[4])  # (11)
+    ev = xv - ab
+    wd = _mlp_rate(W, ev, hsq, C[b + 16, l], C[b + 17, l])  # (23)
+    u = 0.0
+    if law:
+        v = _aux(ev, _mlp_out(W, hsq), abd, C[b + 20, l])  # (22), (43)
+        u = _law(ev, v, C[b + 11, l], C[b + 21, l], C[b + 22, l], C[b + 23, l])  # (45)
+    inside = 1.0 if (zeta > -C[b + 10, l]) & (zeta < C[b + 9, l]) else 0.0
+    return abd, wd, u, e_p, inside
+
+
+@numba.njit(**_JIT)
+def _plant(xp1, xp2, xv1, xv2, q1, q2, C, l, xi1, xi2):
+    """The plant's derivative (2), (4) of one lane."""
+    F1, F2 = _dist(xp1, xp2, xv1, xv2, C[0, l], C[1, l], C[2, l], C[3, l], C[4, l], C[5, l], C[6, l], C[7, l],
+                   C[8, l], xi1, xi2)  # (2)
+    return xv1, xv2, _vel(q1, F1), _vel(q2, F2)  # (4)
+
+
+@numba.njit(**_JIT)
+def _stage(Y, D, U, Q, C, TB, ti, grid, tabs, law, quantize, EK):
+    """One RK4 stage of every lane: the state derivative ``D`` at the state ``Y``; with ``law``, the
+    control ``U`` (and with ``quantize`` its levels ``Q``, else ``Q`` as held); e_p and whether it
+    is inside the funnel into ``EK`` (2 + 2, L)."""
+    L = Y.shape[1]
+    n = grid[0]
+    for a in range(2):
+        b = 16 + 24 * a
+        xpd, xpd_dot, rho, rho_dot = TB[ti, a], TB[ti, a + 2], TB[ti, 6 + a], TB[ti, 8 + a]
+        for l in range(L):
+            abd, wd, u, e_p, inside = _axis(Y[a, l], Y[2 + a, l], Y[4 + a, l], Y[6 + a, l], xpd, xpd_dot, rho,
+                                            rho_dot, C, b, l, n, grid, law)
+            D[4 + a, l] = abd
+            D[6 + a, l] = wd
+            U[a, l] = u
+            EK[a, l] = e_p
+            EK[2 + a, l] = inside
+        if quantize:
+            for l in range(L):  # the table search: a scalar loop
+                Q[a, l] = log_quantize_table(U[a, l], C[b + 11, l], C[b + 12, l], C[b + 13, l], tabs[a])  # (5)
+    for l in range(L):
+        d0, d1, d2, d3 = _plant(Y[0, l], Y[1, l], Y[2, l], Y[3, l], Q[0, l], Q[1, l], C, l, TB[ti, 10], TB[ti, 11])
+        D[0, l] = d0
+        D[1, l] = d1
+        D[2, l] = d2
+        D[3, l] = d3
+
+
+@numba.njit(error_model="numpy")
+def lanes_run(C, grid, tabs, X0, dt, n_steps, sampled, k_from, E, peak, stop):
+    """RK4 over ``n_steps`` for the L lanes of ``X0`` (8, L) with constants ``C`` (64, L), as the
+    engine integrates. Writes e_p into ``E`` (its first ``E.shape[0]`` steps: give it n_steps + 1
+    rows for all, none for metrics alone), the peak of |e_p| from step ``k_from`` on into ``peak``
+    (2, L), and into ``stop[l]`` the number of good steps of lane l (fewer than n_steps + 1 when its
+    error leaves the funnel; the lane is computed on, its figures after that are not to be used)."""
+    L = X0.shape[1]
+    TB = np.empty((2 * CHUNK + 1, NT))
+    X = X0.copy()
+    Y = X0.copy()
+    D = np.empty((4, 8, L))
+    U = np.zeros((2, L))
+    Q = np.zeros((2, L))
+    EK = np.empty((4, L))
+    stop[:] = n_steps + 1
+    peak[:, :] = 0.0
+    h = 0.5 * dt
+    w = dt / 6.0
+    for k in range(n_steps + 1):
+        if k % CHUNK == 0:
+            _fill(k * dt, h, min(2 * CHUNK, 2 * (n_steps - k)) + 1, C[:, 0], grid, TB)
+        ti = 2 * (k % CHUNK)
+        _stage(X, D[0], U, Q, C, TB, ti, grid, tabs, True, True, EK)
+        for a in range(2):
+            if k < E.shape[0]:
+                E[k, a, :] = EK[a]
+            if k >= k_from:
+                for l in range(L):
+                    peak[a, l] = max(peak[a, l], abs(EK[a, l]))
+        for l in range(L):
+            if stop[l] > k + 1 and not (EK[2, l] == 1.0 and EK[3, l] == 1.0):
+                stop[l] = k + 1
+        if k == n_steps:
+            break
+        for s in range(1, 4):
+            hs = h if s < 3 else dt
+            for i in range(8):
+                for l in range(L):
+                    Y[i, l] = X[i, l] + hs * D[s - 1, i, l]
+            _stage(Y, D[s], U, Q, C, TB, ti + (1 if s < 3 else 2), grid, tabs, not sampled, not sampled, EK)
+        for i in range(8):
+            for l in range(L):
+                X[i, l] += w * (D[0, i, l] + 2.0 * D[1, i, l] + 2.0 * D[2, i, l] + D[3, i, l])
+    return stop
+
+
+@numba.njit(error_model="numpy", parallel=True)
+def lanes_batch(C, grid, tabs, X0, dt, n_steps, sampled, lanes, k_from, peak, stop):
+    """B = X0.shape[1] scenarios in groups of ``lanes``, the groups on numba's threads: the peak of
+    |e_p| from step ``k_from`` on into ``peak`` (2, B), each scenario's number of good steps into
+    ``stop`` (metrics kept in the loop, as ``simulate_batch(record="metrics")`` keeps its own)."""
+    B = X0.shape[1]
+    groups = (B + lanes - 1) // lanes
+    for gi in numba.prange(groups):
+        lo = gi * lanes
+        hi = min(B, lo + lanes)
+        pk = np.empty((2, hi - lo))
+        st = np.empty(hi - lo, dtype=np.int64)
+        lanes_run(np.ascontiguousarray(C[:, lo:hi]), grid, tabs, np.ascontiguousarray(X0[:, lo:hi]), dt, n_steps,
+                  sampled, k_from, np.empty((0, 2, hi - lo)), pk, st)
+        peak[:, lo:hi] = pk
+        stop[lo:hi] = st
+
+
+def lanes_inputs(cfgs):
+    """``(C, grid, tabs)`` of :func:`lanes_run` for these configurations: the baseline's constants
+    of each in a column of ``C``. The lanes share the grid of centres, the quantizer's tables and the
+    functions of time (reference, funnel, disturbance), which the loop tabulates once from lane 0:
+    configurations that differ in those are refused."""
+    from _fused import fused_inputs
+
+    cols, shared = [], None
+    for cfg in cfgs:
+        c, grid, tabs = fused_inputs(cfg)
+        cols.append(c)
+        time_part = [c[16 + 24 * a + j] for a in range(2) for j in (0, 1, 2, 3, 4, 5, 6, 7, 8)]
+        key = (grid.tobytes(), tabs.tobytes(), tuple(time_part))
+        if shared is None:
+            shared = key
+        elif key != shared:
+            raise ValueError("the lanes must share the centres, the quantizer and the functions of time")
+    if int(grid[0]) > GRID_MAX:
+        raise ValueError(f"the lanes' grid sum takes at most {GRID_MAX} nodes")
+    return np.ascontiguousarray(np.stack(cols, axis=1)), grid, tabs
