@@ -292,22 +292,24 @@ def test_reproduce_moves_in_with_one_rename_when_out_is_new(cheap_reproduce, tmp
 
 
 @pytest.mark.slow
-def test_reproduce_fails_at_its_renames_leaving_the_old_study(cheap_reproduce, tmp_path, monkeypatch):
+def test_reproduce_fails_at_its_renames_leaving_the_old_study(cheap_reproduce, tmp_path):
     base = tmp_path / "base"
     cheap_reproduce(base)
     (base / "notes.txt").write_text("the user's")
     old = _snapshot(base)
-    n = _count_calls(monkeypatch, lambda: cheap_reproduce(_copy(base, tmp_path / "count"), force=True))
+    # the failures are injected through a monkeypatch of their own: undoing it must not undo the
+    # fixture's, or every reproduce after the first would run the real study and figures
+    with pytest.MonkeyPatch.context() as mp:
+        n = _count_calls(mp, lambda: cheap_reproduce(_copy(base, tmp_path / "count"), force=True))
     assert n == len(quick_study_runs(base)) + 2  # every run's .npz (in the staging directory), then the swap
     shutil.rmtree(tmp_path / "count")
-    # the swap's two renames, and the first, a middle and the last of the runs' renames (each such
-    # reproduce saves every run again: all 37 would take minutes and test the same code)
-    for k in sorted({0, n // 2, n - 3, n - 2, n - 1}):
+    # every rename: each run's into the staging directory, then the swap's two
+    for k in range(n):
         out = _copy(base, tmp_path / f"k{k}")
-        _fail_at(monkeypatch, k)
-        with pytest.raises(Injected):
-            cheap_reproduce(out, force=True)
-        monkeypatch.undo()
+        with pytest.MonkeyPatch.context() as mp:
+            _fail_at(mp, k)
+            with pytest.raises(Injected):
+                cheap_reproduce(out, force=True)
         assert _snapshot(out) == old, k
         assert _side_files(tmp_path) == [], k
         shutil.rmtree(out)
