@@ -8,8 +8,8 @@ per instruction. Three things make those loops vectorise, and the toolbox's engi
 yet:
 
 - ``exp`` and ``log`` without a call: :func:`vexp` and :func:`vlog` below, straight-line arithmetic
-  on the float's bits (the fdlibm algorithms, within 1 ulp; NaN, infinities, zero and subnormals
-  as the C library gives them). The C library's functions are calls, which LLVM cannot vectorise
+  on the float's bits (the fdlibm algorithms, within 1 ulp of numpy's; NaN, infinities, zero and
+  subnormals as numpy gives them). The C library's functions are calls, which LLVM cannot vectorise
   (the vector math library numba would use, SVML, is not in the PyPI build of llvmlite);
 - the toolbox's kernels recompiled from their own source with ``math.exp`` and ``math.log``
   replaced by those two (:func:`lanewise`) and inlined into the lane loops, so the kernels are
@@ -75,7 +75,7 @@ _E1, _E2, _E3, _E4, _E5 = (1.66666666666666019037e-01, -2.77777777770155933842e-
 def vexp(x):
     """``exp(x)`` in straight-line arithmetic (fdlibm's ``e_exp.c``: x = k ln2 + r, a rational
     approximation of ``exp(r)``, ``2^k`` put into the exponent bits in two halves so that the
-    subnormal range comes out right). Within 1 ulp of the C library's; NaN stays NaN, overflow
+    subnormal range comes out right). Within 1 ulp of numpy's; NaN stays NaN, overflow
     gives inf, underflow 0."""
     # selects, not min/max: numba's min and max are branches with NaN tests, which LLVM does not vectorise
     xc = x if x > -746.0 else -746.0  # noqa: FURB136
@@ -106,8 +106,8 @@ _TWO52_BITS = 0x4330000000000000  # 2^52: its low bits + an integer < 2^52 give 
 @numba.njit(**_JIT)
 def vlog(x):
     """``log(x)`` in straight-line arithmetic (fdlibm's ``e_log.c``: x = 2^k (1 + f) with
-    sqrt(2)/2 <= 1 + f < sqrt(2), a polynomial in s = f / (2 + f)). Within 1 ulp of the C
-    library's; log(0) = -inf, log of a negative number or NaN is NaN, log(inf) = inf."""
+    sqrt(2)/2 <= 1 + f < sqrt(2), a polynomial in s = f / (2 + f)). Within 1 ulp of
+    numpy's; log(0) = -inf, log of a negative number or NaN is NaN, log(inf) = inf."""
     sub = x < 2.2250738585072014e-308
     xs = x * 18014398509481984.0 if sub else x  # 2^54: subnormals made normal
     b = _bits(xs)
