@@ -224,9 +224,9 @@ def _plant(xp1, xp2, xv1, xv2, q1, q2, C, l, xi1, xi2):
 
 
 @numba.njit(**_JIT)
-def _stage(Y, D, U, Q, C, TB, ti, grid, tabs, law, quantize, EK):
+def _stage(Y, D, U, Q, C, TB, ti, grid, tabs, law, EK):
     """One RK4 stage of every lane: the state derivative ``D`` at the state ``Y``; with ``law``, the
-    control ``U`` (and with ``quantize`` its levels ``Q``, else ``Q`` as held); e_p and whether it
+    control ``U`` and its levels ``Q`` (else ``Q`` as held); e_p and whether it
     is inside the funnel into ``EK`` (2 + 2, L)."""
     L = Y.shape[1]
     n = grid[0]
@@ -241,7 +241,7 @@ def _stage(Y, D, U, Q, C, TB, ti, grid, tabs, law, quantize, EK):
             U[a, l] = u
             EK[a, l] = e_p
             EK[2 + a, l] = inside
-        if quantize:
+        if law:
             for l in range(L):  # the table search: a scalar loop
                 Q[a, l] = log_quantize_table(U[a, l], C[b + 11, l], C[b + 12, l], C[b + 13, l], tabs[a])  # (5)
     for l in range(L):
@@ -275,7 +275,7 @@ def lanes_run(C, grid, tabs, X0, dt, n_steps, sampled, k_from, E, peak, stop):
         if k % CHUNK == 0:
             _fill(k * dt, h, min(2 * CHUNK, 2 * (n_steps - k)) + 1, C[:, 0], grid, TB)
         ti = 2 * (k % CHUNK)
-        _stage(X, D[0], U, Q, C, TB, ti, grid, tabs, True, True, EK)
+        _stage(X, D[0], U, Q, C, TB, ti, grid, tabs, True, EK)
         for a in range(2):
             if k < E.shape[0]:
                 E[k, a, :] = EK[a]
@@ -292,7 +292,7 @@ def lanes_run(C, grid, tabs, X0, dt, n_steps, sampled, k_from, E, peak, stop):
             for i in range(8):
                 for l in range(L):
                     Y[i, l] = X[i, l] + hs * D[s - 1, i, l]
-            _stage(Y, D[s], U, Q, C, TB, ti + (1 if s < 3 else 2), grid, tabs, not sampled, not sampled, EK)
+            _stage(Y, D[s], U, Q, C, TB, ti + (1 if s < 3 else 2), grid, tabs, not sampled, EK)
         for i in range(8):
             for l in range(L):
                 X[i, l] += w * (D[0, i, l] + 2.0 * D[1, i, l] + 2.0 * D[2, i, l] + D[3, i, l])
