@@ -5,19 +5,16 @@ law (45), MLP (22)-(23), logarithmic quantizer (5), the paper's plant). Nothing 
 imports it. Its state, inputs and parameters are arrays of shape ``(n, L)``: every equation is
 evaluated for lane 0..L-1 in a loop of its own, which LLVM compiles to AVX2 code, four scenarios
 per instruction. Three things make those loops vectorise, and the toolbox's engine has none of them
-yet:
+:
 
-- ``exp`` and ``log`` without a call: :func:`vexp` and :func:`vlog` below, straight-line arithmetic
-  on the float's bits (the fdlibm algorithms, within 1 ulp of numpy's; NaN, infinities, zero and
-  subnormals as numpy gives them). The C library's functions are calls, which LLVM cannot vectorise
-  (the vector math library numba would use, SVML, is not in the PyPI build of llvmlite);
+- ``exp`` and ``log`` without a call: the toolbox's ``vexp`` and ``vlog``
+  (:mod:`memsgyro_ctrl.kernels.vmath`), straight-line arithmetic on the float's bits;
 - the toolbox's kernels recompiled from their own source with ``math.exp`` and ``math.log``
-  replaced by those two (:func:`lanewise`) and inlined into the lane loops, so the kernels are
+  replaced by those two (``vmath.lanewise``) and inlined into the lane loops, so the kernels are
   the toolbox's, equation by equation;
-- the grid sum of the basis (11) in a form with a fixed number of terms and no branch
-  (:func:`grid_gauss_sum_lanes`): from the nearest node both ways, every walk n - 1 long, the
-  terms past the grid's ends masked to zero. The toolbox's form walks exactly the nodes there are,
-  a loop of varying length per lane, which does not vectorise.
+- the grid sum of the basis (11) in the toolbox's form with a fixed number of terms and no branch
+  (``kernels.estimators.grid_gauss_sum_lanes``): from the nearest node both ways, the terms past
+  the grid's ends masked to zero.
 
 The quantizer's table search (a loop of varying length) stays a scalar loop over the lanes, once
 per step in the sampled mode and at every stage in the continuous one.
@@ -25,136 +22,20 @@ per step in the sampled mode and at every stage in the continuous one.
 
 from __future__ import annotations
 
-import math
-import types
-
 import numba
 import numpy as np
 from _fused import CHUNK, NT, _fill
-from llvmlite import ir
-from numba import types as nt
-from numba.core.registry import CPUDispatcher
-from numba.extending import intrinsic
 
+from memsgyro_ctrl.kernels import estimators as _est
 from memsgyro_ctrl.kernels.dsc import dsc_rate
 from memsgyro_ctrl.kernels.estimators import mlp_output, mlp_rate
 from memsgyro_ctrl.kernels.funnel import ppc_in_funnel
 from memsgyro_ctrl.kernels.law import auxiliary_control, quantized_law
 from memsgyro_ctrl.kernels.plant import lumped_disturbance, velocity_rate
 from memsgyro_ctrl.kernels.quantizers import log_quantize_table
+from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog  # noqa: F401 (vexp, vlog: the tests read them here)
 
 _JIT = {"inline": "always", "error_model": "numpy"}
-
-
-# ----------------------------------------------------------------------------- exp and log
-@intrinsic
-def _bits(typingctx, x):
-    """The IEEE 754 bits of a float64, as an int64."""
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-    return nt.int64(nt.float64), codegen
-
-
-@intrinsic
-def _float(typingctx, i):
-    """The float64 of these IEEE 754 bits."""
-    def codegen(context, builder, sig, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-    return nt.float64(nt.int64), codegen
-
-
-_LN2_HI = 6.93147180369123816490e-01
-_LN2_LO = 1.90821492927058770002e-10
-_INV_LN2 = 1.44269504088896338700e00
-_ROUND = 6755399441055744.0  # 1.5 * 2^52: x + _ROUND rounds x to an integer, in the low bits
-_E1, _E2, _E3, _E4, _E5 = (1.66666666666666019037e-01, -2.77777777770155933842e-03, 6.61375632143793436117e-05,
-                           -1.65339022054652515390e-06, 4.13813679705723846039e-08)
-
-
-@numba.njit(**_JIT)
-def vexp(x):
-    """``exp(x)`` in straight-line arithmetic (fdlibm's ``e_exp.c``: x = k ln2 + r, a rational
-    approximation of ``exp(r)``, ``2^k`` put into the exponent bits in two halves so that the
-    subnormal range comes out right). Within 1 ulp of numpy's; NaN stays NaN, overflow
-    gives inf, underflow 0."""
-    # selects, not min/max: numba's min and max are branches with NaN tests, which LLVM does not vectorise
-    xc = x if x > -746.0 else -746.0  # noqa: FURB136
-    xc = xc if xc < 710.0 else 710.0  # noqa: FURB136
-    kr = xc * _INV_LN2 + _ROUND
-    k = kr - _ROUND
-    ki = _bits(kr) - _bits(_ROUND)
-    hi = xc - k * _LN2_HI
-    lo = k * _LN2_LO
-    r = hi - lo
-    t = r * r
-    c = r - t * (_E1 + t * (_E2 + t * (_E3 + t * (_E4 + t * _E5))))
-    y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
-    k1 = ki >> 1
-    y = y * _float((k1 + 1023) << 52) * _float((ki - k1 + 1023) << 52)
-    y = y if x > -745.2 else 0.0
-    return y if x == x else x  # noqa: PLR0124 (NaN)
-
-
-_L1, _L2, _L3, _L4, _L5, _L6, _L7 = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01,
-                                     2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01,
-                                     1.479819860511658591e-01)
-_MANT = 0x000FFFFFFFFFFFFF
-_ONE_BITS = 0x3FF0000000000000
-_TWO52_BITS = 0x4330000000000000  # 2^52: its low bits + an integer < 2^52 give that integer, + 2^52
-
-
-@numba.njit(**_JIT)
-def vlog(x):
-    """``log(x)`` in straight-line arithmetic (fdlibm's ``e_log.c``: x = 2^k (1 + f) with
-    sqrt(2)/2 <= 1 + f < sqrt(2), a polynomial in s = f / (2 + f)). Within 1 ulp of
-    numpy's; log(0) = -inf, log of a negative number or NaN is NaN, log(inf) = inf."""
-    sub = x < 2.2250738585072014e-308
-    xs = x * 18014398509481984.0 if sub else x  # 2^54: subnormals made normal
-    b = _bits(xs)
-    e = _float(_TWO52_BITS | (b >> 52)) - 4503599627371519.0  # the biased exponent - 1023, as a float
-    m = _float((b & _MANT) | _ONE_BITS)
-    big = m > 1.4142135623730951
-    m = 0.5 * m if big else m
-    k = (e + 1.0 if big else e) - (54.0 if sub else 0.0)
-    f = m - 1.0
-    s = f / (2.0 + f)
-    z = s * s
-    w = z * z
-    t1 = w * (_L2 + w * (_L4 + w * _L6))
-    t2 = z * (_L1 + w * (_L3 + w * (_L5 + w * _L7)))
-    hfsq = 0.5 * f * f
-    y = k * _LN2_HI - ((hfsq - (s * (hfsq + t2 + t1) + k * _LN2_LO)) - f)
-    y = y if x < math.inf else x
-    y = y if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
-    return y if x == x else x  # noqa: PLR0124 (NaN)
-
-
-# ----------------------------------------------------------------------------- the toolbox's kernels, lane-wise
-_VMATH = types.ModuleType("vmath")
-_VMATH.__dict__.update({k: v for k, v in math.__dict__.items() if not k.startswith("__")})
-_VMATH.exp = vexp
-_VMATH.log = vlog
-_LANEWISE: dict = {}
-
-
-def lanewise(k):
-    """The kernel ``k`` recompiled from its own source, inlined (numba's ``inline="always"``), with
-    ``math.exp`` and ``math.log`` replaced by :func:`vexp` and :func:`vlog`, and every kernel it
-    calls treated alike. The same equation as ``k``, in code that a loop over lanes can vectorise."""
-    if k in _LANEWISE:
-        return _LANEWISE[k]
-    f = k.py_func
-    g = dict(f.__globals__)
-    for name in f.__code__.co_names:  # the globals the kernel's code reads
-        v = f.__globals__.get(name)
-        if v is math:
-            g[name] = _VMATH
-        elif isinstance(v, CPUDispatcher) and v.__module__.startswith("memsgyro_ctrl."):
-            g[name] = lanewise(v)
-    fn = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
-    _LANEWISE[k] = out = numba.njit(**_JIT)(fn)
-    return out
-
 
 _ppc = lanewise(ppc_in_funnel)
 _dsc = lanewise(dsc_rate)
@@ -166,34 +47,9 @@ _dist = lanewise(lumped_disturbance)
 _vel = lanewise(velocity_rate)
 
 #: The grid sum's walks, each this long at most: grids of up to GRID_MAX nodes.
-GRID_MAX = 10
-
-
-@numba.njit(**_JIT)
-def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
-    """The grid sum of :func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum` (``||h||^2`` of (11)
-    on the even diagonal grid, kappa = 2/b^2) with a fixed number of terms: from the node nearest
-    the peak up and down ``GRID_MAX - 1`` nodes each, the terms past the grid's ends masked to
-    zero. The same terms summed in another order (within a few ulp); no branch, no loop of varying
-    length. Grids of up to ``GRID_MAX`` nodes."""
-    m = 0.5 * (x_p + x_v)
-    delta = x_p - x_v
-    js = math.floor((m - c0) / d + 0.5)
-    js = js if js > 0.0 else 0.0  # noqa: FURB136 (selects, as in vexp)
-    js = js if js < n - 1.0 else n - 1.0  # noqa: FURB136
-    us = c0 + js * d - m
-    s = vexp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
-    ru = vexp(-2.0 * kappa * (2.0 * us * d + d * d))
-    rd = vexp(-2.0 * kappa * (d * d - 2.0 * us * d))
-    gu = s
-    gd = s
-    for k in range(1, GRID_MAX):
-        gu *= ru
-        ru *= q
-        gd *= rd
-        rd *= q
-        s += (gu if js + k < n else 0.0) + (gd if js - k >= 0.0 else 0.0)
-    return s
+GRID_MAX = _est.GRID_LANES
+#: The toolbox's fixed-width grid sum (its lane form of the basis (11)), lane-wise.
+grid_gauss_sum_lanes = lanewise(_est.grid_gauss_sum_lanes)
 
 
 # ----------------------------------------------------------------------------- the loop

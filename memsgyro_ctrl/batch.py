@@ -242,7 +242,7 @@ def _row_from_result(res, t_from: float) -> dict:
 def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled", controller: str = "ppc",
                    estimator: str = "mlp", quantizer: str | None = "log", *, record: str = "full",
                    t_from: float | None = None, stride: int = 1, divergence_bound: float = 1e9,
-                   parallel: bool = True, params=None) -> BatchResult:
+                   parallel: bool = True, params=None, lanes: bool = False) -> BatchResult:
     """Run B scenarios of one structure in one compiled call of the fast engine.
 
     Parameters
@@ -272,6 +272,14 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         Spread the scenarios over numba's threads (``numba.set_num_threads`` sets how many);
         ``False`` runs them one after the other in this thread (useful inside a process pool).
         A batch of one scenario always runs in this thread.
+    lanes : bool
+        With ``record="metrics"``: run the scenarios in the lane-wise engine, ``LANES`` (32) at a
+        time with SIMD across them (``compiler/_lanes.py``; compiled once per structure, on first
+        use, which takes one to two minutes, then cached on disk). Its figures are the scalar
+        engine's to rounding (its ``exp`` and ``log`` are within 1 ulp of the C library's); a
+        scenario that a block's lane form does not cover (the basis on centres other than the
+        even diagonal grid, or more than ``GRID_LANES`` nodes) runs in the scalar engine.
+        ``info["lanes"]`` says how many ran lane-wise.
 
     Returns
     -------
@@ -327,6 +335,11 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         raise ValidationError("stride", stride, "1 with record='metrics' (the in-loop metrics use every sample)")
     if not isinstance(parallel, (bool, np.bool_)):
         raise ValidationError("parallel", parallel, "True or False")
+    if not isinstance(lanes, (bool, np.bool_)):
+        raise ValidationError("lanes", lanes, "True or False")
+    if lanes and record != "metrics":
+        raise ValidationError("lanes", lanes, "False with record='full' (the lane-wise engine keeps the "
+                              "figures of merit only)", hint="Pass record='metrics' with lanes=True.")
 
     B = len(cfgs)
     if diagram is None:
@@ -350,11 +363,22 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         trans, acc, peak = _metric_signals(cd)
         sizes = (trans.size, acc.size, idx.size, peak.size)
         out = np.zeros((B, 6 + sizes[0] + 2 * sizes[1] + sizes[2] + sizes[3]))
-        if parallel and B > 1:  # one scenario: no threads to start
-            mod.run_batch_metrics(X0, P, uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled, idx, lo, hi, on,
-                                  trans, acc, peak, out)
+        scalar = np.arange(B)
+        info["lanes"] = 0
+        if lanes:
+            lane_rows = np.flatnonzero(cd.lanes_accept(P))
+            scalar = np.setdiff1d(scalar, lane_rows)
+            if lane_rows.size:
+                _run_lanes(cd, lane_rows, X0, P, uext, dt, n_steps, t_from, divergence_bound, sampled, lim,
+                           (trans, acc, peak), out, parallel)
+                info["lanes"] = int(lane_rows.size)
+        if parallel and scalar.size > 1:  # one scenario: no threads to start
+            sub = np.zeros((scalar.size, out.shape[1]))
+            mod.run_batch_metrics(X0[scalar], P[scalar], uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled,
+                                  idx, lo[scalar], hi[scalar], on, trans, acc, peak, sub)
+            out[scalar] = sub
         else:
-            for b in range(B):
+            for b in scalar:
                 mod.run_metrics(X0[b], P[b], uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled, idx, lo[b],
                                 hi[b], on, trans, acc, peak, out[b])
         info["wall_time_s"] = _time.perf_counter() - t0
@@ -400,6 +424,28 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         results.append(res)
         rows.append(_row_from_result(res, t_from))
     return BatchResult(metrics=_table(rows), results=results, configs=cfgs, info=info)
+
+
+def _run_lanes(cd, rows, X0, P, uext, dt, n_steps, t_from, bound, sampled, lim, signals, out, parallel):
+    """The scenarios ``rows`` in the lane-wise engine, their figures into those rows of ``out``."""
+    from .compiler import lane_module
+    from .compiler._lanes import LANES
+
+    lm = lane_module(cd)
+    idx, lo, hi, on = lim
+    trans, acc, peak = signals
+    Xs, Ps = np.ascontiguousarray(X0[rows]), np.ascontiguousarray(P[rows])
+    los, his = np.ascontiguousarray(lo[rows]), np.ascontiguousarray(hi[rows])
+    sub = np.zeros((rows.size, out.shape[1]))
+    if parallel and rows.size > LANES:
+        lm.run_batch_lanes_metrics(Xs, Ps, uext, 0.0, dt, n_steps, t_from, bound, sampled, idx, los, his, on,
+                                   trans, acc, peak, sub)
+    else:
+        for g in range(0, rows.size, LANES):
+            s = slice(g, g + LANES)
+            lm.run_lanes_metrics(Xs[s], Ps[s], uext, 0.0, dt, n_steps, t_from, bound, sampled, idx, los[s], his[s],
+                                 on, trans, acc, peak, sub[s])
+    out[rows] = sub
 
 
 def _table(rows):

@@ -312,6 +312,10 @@ class KernelBlock(ct.NonlinearIOSystem):
         limits are only measured (the funnel margin of a loop that does not use the funnel).
     kind : str
         A short name of what the block is (``"gyroscope"``, ``"log_quantizer"``, ``"user"`` ...).
+    lanes_ok : callable or None
+        ``lanes_ok(p) -> bool``: whether the block's kernels in their lane-wise form (a batch's
+        lane-wise engine, :func:`memsgyro_ctrl.kernels.vmath.lane_form`) hold for the parameters
+        ``p``; None: for every ``p``. Scenarios it refuses run in the scalar engine.
     """
 
     def __init__(self, out, rhs=None, *, inputs, outputs, states=(), record: ParamRecord, name=None, x0=None,
@@ -370,6 +374,7 @@ class KernelBlock(ct.NonlinearIOSystem):
                 raise ValidationError(f"{label}.grid", getattr(grid, "py_func", grid),
                                       "a function grid(t0, h, n, p, Y)")
         self.out_kernel, self.rhs_kernel, self.init_kernel = out, rhs, init
+        self.lanes_ok = None
         self.update_kernel = update
         self.grid_kernel = grid
         self.rhs_reads_outputs = reads_y

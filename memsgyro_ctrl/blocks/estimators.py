@@ -12,17 +12,20 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.estimators import (
+    GRID_LANES,
     basis,
     basis_sq_norm,
     diagonal_grid,
     grid_basis,
     grid_gauss_sum,
+    grid_gauss_sum_lanes,
     grid_ratio_step,
     mlp_output,
     mlp_rate,
     rbf_output,
     rbf_rate,
 )
+from ..kernels.vmath import lane_form
 from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
 from ._common import toolbox_block
 
@@ -76,6 +79,22 @@ def _hsq(x_p, x_v, p):
     return basis_sq_norm(x_p, x_v, _centers(p), p[_WIDTH])
 
 
+@lane_form(_hsq)
+@kernel(inline=True)
+def _hsq_lanes(x_p, x_v, p):
+    """:func:`_hsq` in the lane-wise engine: the grid sum with a fixed number of terms
+    (:func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum_lanes`). Only for the even diagonal
+    grid of at most ``GRID_LANES`` nodes: :func:`hsq_lanes_ok` says which ``p``."""
+    # the node count as the float it is in p: an int conversion keeps LLVM from vectorising the loop
+    return grid_gauss_sum_lanes(x_p, x_v, p[_N], p[_GRID + 1], p[_GRID + 2], p[_GRID + 6], p[_GRID + 4])
+
+
+def hsq_lanes_ok(p) -> bool:
+    """Whether :func:`_hsq_lanes` holds for this ``p``: the centres are the even diagonal grid, of at
+    most ``GRID_LANES`` nodes (other centres run in the scalar engine)."""
+    return bool(p[_GRID] != 0.0 and p[_N] <= GRID_LANES)
+
+
 @kernel
 def _basis(x_p, x_v, p, h):
     """The basis (11) into ``h``: by the grid recurrence when the centres are an even diagonal grid."""
@@ -107,9 +126,11 @@ def mlp_estimator(cfg, name: str = "est"):
     Two states ``W[0], W[1]`` (one adapted number per axis), ``W(0) = 0``. Outputs ``F_hat`` and
     ``h_sq`` (``||h||^2``, computed once for both equations).
     """
-    return toolbox_block(cfg, kind=f"mlp/{cfg.estimator.n_nodes}", names=NAMES, packer=pack, out=mlp_out,
-                         rhs=mlp_rhs, inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT) + vec(H_SQ),
-                         states=vec("W"), name=name, feedthrough=vec(X_P) + vec(X_V))
+    blk = toolbox_block(cfg, kind=f"mlp/{cfg.estimator.n_nodes}", names=NAMES, packer=pack, out=mlp_out,
+                        rhs=mlp_rhs, inputs=vec(X_P) + vec(X_V) + vec(E_V), outputs=vec(F_HAT) + vec(H_SQ),
+                        states=vec("W"), name=name, feedthrough=vec(X_P) + vec(X_V))
+    blk.lanes_ok = hsq_lanes_ok
+    return blk
 
 
 @kernel

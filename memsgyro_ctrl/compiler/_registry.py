@@ -16,3 +16,8 @@ def register(key: str, kernels: dict) -> None:
 
 def get(key: str, index: int, role: str):
     return _KERNELS[key][(index, role)]
+
+
+def add(key: str, kernels: dict) -> None:
+    """More kernels of a structure (its lane-wise forms, compiled on first use)."""
+    _KERNELS.setdefault(key, {}).update(kernels)

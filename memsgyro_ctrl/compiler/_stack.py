@@ -48,3 +48,28 @@ def stack_copy(src, n):
     for j in range(n):
         a[j] = src[j]
     return a
+
+
+@intrinsic
+def data_pointer(typingctx, arr):
+    """The data pointer of a float64 array (for the lane-wise module's workspace, valid while the
+    array lives)."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.float64):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return context.make_array(sig.args[0])(context, builder, args[0]).data
+
+    return types.CPointer(types.float64)(arr), codegen
+
+
+@intrinsic
+def at(typingctx, ptr, offset):
+    """``ptr + offset`` (in float64 elements)."""
+    if not (isinstance(ptr, types.CPointer) and isinstance(offset, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.gep(args[0], [args[1]], inbounds=True)
+
+    return ptr(ptr, offset), codegen

@@ -118,6 +118,39 @@ def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     return s
 
 
+#: The lane form's walks (:func:`grid_gauss_sum_lanes`) are this long each way at most: grids of up
+#: to GRID_LANES nodes.
+GRID_LANES = 10
+
+
+@kernel(inline=True)
+def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
+    """:func:`grid_gauss_sum` with a fixed number of terms, for a loop over scenarios to vectorise:
+    from the node nearest the peak up and down ``GRID_LANES - 1`` nodes each, the terms past the
+    grid's ends masked to zero; no branch, no loop of varying length, a third ``exp`` for the
+    ratio downwards (no division, no test of underflow). The same terms summed in the same order
+    from the peak outwards, upper and lower walk interleaved: within a few ulp of
+    :func:`grid_gauss_sum`. Grids of ``n <= GRID_LANES`` nodes."""
+    m = 0.5 * (x_p + x_v)
+    delta = x_p - x_v
+    js = math.floor((m - c0) / d + 0.5)
+    js = js if js > 0.0 else 0.0  # noqa: FURB136 (selects, not max: also NaN gives 0, as in _grid_start)
+    js = js if js < n - 1.0 else n - 1.0  # noqa: FURB136
+    us = c0 + js * d - m
+    s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
+    ru = math.exp(-2.0 * kappa * (2.0 * us * d + d * d))
+    rd = math.exp(-2.0 * kappa * (d * d - 2.0 * us * d))
+    gu = s
+    gd = s
+    for k in range(1, GRID_LANES):
+        gu *= ru
+        ru *= q
+        gd *= rd
+        rd *= q
+        s += (gu if js + k < n else 0.0) + (gd if js - k >= 0.0 else 0.0)
+    return s
+
+
 @kernel
 def grid_basis(x_p, x_v, n, c0, d, kappa, q, h):
     """The basis (11) ``h_j = exp(-kappa ||x - c_j||^2)`` (``kappa = 1/b^2``) on the grid, into ``h``."""

@@ -163,7 +163,7 @@ def _perturbed(cfg: Config, vals: np.ndarray) -> list:
 def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0, dt: float = 1e-4,
                 mode: str = "sampled", controller: str = "ppc", estimator: str = "mlp",
                 quantizer: str | None = "log", t_from: float | None = None, distribution: str = "uniform",
-                chunk_size: int = 250, progress: bool = False) -> MonteCarloResult:
+                chunk_size: int = 250, progress: bool = False, lanes: bool = False) -> MonteCarloResult:
     """Run the loop ``n`` times under relative uncertainty of the plant and the disturbance.
 
     Parameters
@@ -187,6 +187,9 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
         Runs per compiled batch call (memory stays a few numbers a run whatever ``n``).
     progress : bool
         Show a tqdm progress bar over the chunks.
+    lanes : bool
+        Run in the lane-wise engine (see :func:`memsgyro_ctrl.simulate_batch`): several times
+        faster for large ``n``, after a compile of one to two minutes the first time.
 
     Returns
     -------
@@ -223,12 +226,15 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     kw = {"T": T, "dt": dt, "mode": mode, "controller": controller, "estimator": estimator, "quantizer": quantizer,
           "t_from": t_from}
     t0 = _time.perf_counter()
+    if not isinstance(lanes, (bool, np.bool_)):
+        raise ValidationError("lanes", lanes, "True or False")
     nominal = simulate_batch([cfg], record="metrics", **kw).metrics.iloc[0].to_dict()
     tables = []
     starts = range(0, n, chunk_size)
     for s in tqdm(starts, desc="monte carlo", unit="chunk", disable=not progress):
         # the configurations of one chunk at a time: memory stays that of a chunk whatever n
-        tables.append(simulate_batch(_perturbed(cfg, vals[s:s + chunk_size]), record="metrics", **kw).metrics)
+        tables.append(simulate_batch(_perturbed(cfg, vals[s:s + chunk_size]), record="metrics", lanes=bool(lanes),
+                                     **kw).metrics)
     wall = _time.perf_counter() - t0
     met = pd.concat(tables, ignore_index=True)
     runs = pd.concat([pd.DataFrame(values), met], axis=1)
@@ -237,4 +243,4 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     settings = {**kw, "quantizer": quantizer}
     return MonteCarloResult(runs=runs, nominal=nominal, seed=seed, n=n, uncertainty=uncertainty,
                             distribution=distribution, settings=settings,
-                            info={"wall_time_s": wall, "chunks": len(starts)})
+                            info={"wall_time_s": wall, "chunks": len(starts), "lanes": bool(lanes)})

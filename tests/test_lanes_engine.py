@@ -1,0 +1,127 @@
+"""The lane-wise engine (``compiler/_lanes.py``) on the paper's structure: ``simulate_batch(lanes=True)``
+against the scalar engine's figures of single runs, scenario by scenario, in both modes; a
+scenario that fails among others that do not; groups that are not full; what it refuses."""
+
+import math
+
+import numpy as np
+import pytest
+
+import memsgyro_ctrl as mg
+from memsgyro_ctrl import batch
+from memsgyro_ctrl.compiler import _lanes
+
+T, DT, T_FROM = 0.05, 1e-4, 0.025
+
+
+@pytest.fixture(scope="module")
+def scenarios(paper):
+    """More scenarios than one group of lanes holds (the second group is not full), all different."""
+    rng = np.random.default_rng(11)
+    n = _lanes.LANES + 5
+    out = []
+    for k in range(n):
+        f = 1.0 + 0.2 * rng.uniform(-1, 1, 3)
+        out.append(paper.replace(Omega_z=paper.plant.Omega_z * f[0], level_ratio=0.75 + 0.2 * rng.uniform(),
+                                 x_p0=(0.5 * f[1], -0.3 * f[2]), name=f"s{k}"))
+    return out
+
+
+def _compare(lanes_row, scalar_row, exact_counts=True):
+    assert lanes_row["status"] == scalar_row["status"]
+    for col in batch.METRIC_COLUMNS:
+        a, b = lanes_row[col], scalar_row[col]
+        if col.startswith("transmissions") and not exact_counts:
+            assert abs(a - b) <= 2, col  # a level may switch a step apart where u sits at a cell edge
+        elif isinstance(b, float):
+            if math.isnan(b):
+                assert math.isnan(a), col
+            else:
+                assert a == pytest.approx(b, rel=1e-9, abs=1e-12), col
+        else:
+            assert a == b, col
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_lanes_give_the_scalar_engines_figures_scenario_by_scenario(scenarios, mode):
+    lanes = mg.simulate_batch(scenarios, T=T, dt=DT, mode=mode, record="metrics", t_from=T_FROM, lanes=True)
+    assert lanes.info["lanes"] == len(scenarios)
+    scalar = mg.simulate_batch(scenarios, T=T, dt=DT, mode=mode, record="metrics", t_from=T_FROM)
+    assert scalar.info["lanes"] == 0
+    for b in range(len(scenarios)):
+        _compare(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=mode == "sampled")
+    # the scenarios differ, so a lane mixed up with another would show
+    assert lanes.metrics["steady_std[0]"].nunique() == len(scenarios)
+    # and against an independent path: the full record of one run and metrics computed from it
+    res = mg.simulate(scenarios[-1], T=T, dt=DT, mode=mode)
+    row = lanes.metrics.iloc[-1]
+    np.testing.assert_allclose([row["steady_std[0]"], row["steady_std[1]"]], mg.metrics.steady_std(res, T_FROM),
+                               rtol=1e-9)
+    np.testing.assert_allclose([row["funnel_margin[0]"], row["funnel_margin[1]"]], mg.metrics.funnel_margin(res),
+                               rtol=1e-9)
+    if mode == "sampled":
+        np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]],
+                                      mg.metrics.transmissions(res))
+
+
+def test_threads_and_one_thread_give_the_same_lanes(scenarios):
+    a = mg.simulate_batch(scenarios, T=0.01, dt=DT, record="metrics", t_from=0.005, lanes=True, parallel=True)
+    b = mg.simulate_batch(scenarios, T=0.01, dt=DT, record="metrics", t_from=0.005, lanes=True, parallel=False)
+    assert a.metrics.equals(b.metrics)
+
+
+def test_a_lane_that_leaves_the_funnel_is_reported_as_the_scalar_engine_reports_it(scenarios, printed):
+    cfgs = [*scenarios[:3], printed, scenarios[3]]
+    lanes = mg.simulate_batch(cfgs, T=T, dt=DT, mode="continuous", record="metrics", t_from=T_FROM, lanes=True)
+    assert list(lanes.metrics["status"]) == ["ok", "ok", "ok", "funnel", "ok"]
+    with pytest.raises(mg.FunnelViolation) as err:
+        mg.simulate(printed, T=T, dt=DT, mode="continuous")
+    bad = lanes.metrics.iloc[3]
+    assert bad["t_violation"] == pytest.approx(err.value.t, abs=1e-12)
+    assert bad["violation_axis"] == err.value.axis
+    assert bad["violation_value"] == pytest.approx(err.value.zeta, rel=1e-9)
+    assert bad["steady_points"] == 0 and math.isnan(bad["steady_std[0]"])
+    # the lane after it ran to the end with its own figures, as alone
+    alone = mg.simulate_batch([scenarios[3]], T=T, dt=DT, mode="continuous", record="metrics", t_from=T_FROM,
+                              lanes=True).metrics.iloc[0]
+    _compare(lanes.metrics.iloc[4], alone)
+
+
+def test_scenarios_outside_the_lane_forms_run_in_the_scalar_engine(paper):
+    c = np.linspace(-2.0, 2.0, 10)
+    off_grid = paper.replace(centers=np.column_stack([c, c[::-1]]))  # not the even diagonal grid
+    cfgs = [paper, off_grid, paper.replace(level_ratio=0.8)]
+    out = mg.simulate_batch(cfgs, T=0.01, dt=DT, record="metrics", t_from=0.005, lanes=True)
+    assert out.info["lanes"] == 2
+    ref = mg.simulate_batch(cfgs, T=0.01, dt=DT, record="metrics", t_from=0.005)
+    assert out.metrics.iloc[1].equals(ref.metrics.iloc[1])  # the scalar engine's own numbers
+    _compare(out.metrics.iloc[0], ref.metrics.iloc[0])
+
+
+def test_monte_carlo_in_lanes(paper):
+    kw = {"T": 0.02, "t_from": 0.01, "chunk_size": 40}
+    a = mg.monte_carlo(paper, {"K": 0.05, "Omega_z": 0.2}, n=45, seed=3, lanes=True, **kw)
+    b = mg.monte_carlo(paper, {"K": 0.05, "Omega_z": 0.2}, n=45, seed=3, **kw)
+    assert a.info["lanes"] is True and b.info["lanes"] is False
+    np.testing.assert_allclose(a.runs["steady_std[0]"], b.runs["steady_std[0]"], rtol=1e-9)
+    assert list(a.runs["status"]) == list(b.runs["status"])
+
+
+@pytest.mark.parametrize(("kw", "name"), [({"lanes": "yes"}, "lanes"), ({"lanes": True, "record": "full"}, "lanes")])
+def test_bad_lane_arguments(paper, kw, name):
+    kw = {"record": "metrics", **kw}
+    with pytest.raises(mg.ValidationError) as err:
+        mg.simulate_batch([paper], T=0.01, dt=DT, **kw)
+    assert err.value.parameter == name
+
+
+def test_the_lane_module_is_generated_from_the_diagram(paper):
+    from memsgyro_ctrl.simulate import structure_diagram
+
+    cd = structure_diagram(paper)
+    src = cd.plan.source(cd.key, lanes=True)
+    for bi, b in enumerate(cd.blocks):  # every block's kernels, lane-wise
+        assert f"k{bi}_out = _get({cd.key!r}, {bi}, 'out:lanes')" in src
+    assert f"LANES = {_lanes.LANES}" in src
+    # one function per block and evaluation at most; the blocks without states shared by both
+    assert src.count("def lanes_") < 2 * len(cd.blocks) + 4

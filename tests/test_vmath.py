@@ -1,0 +1,172 @@
+"""The lane-wise engine's arithmetic (``memsgyro_ctrl/kernels/vmath.py``) against independent
+calculations: ``vexp`` and ``vlog`` against numpy's at random points and at the edges of their
+ranges, the fixed-width grid sum against the direct sum of (11), the lane-wise kernels against the
+toolbox's own, and the unrolling of short loops against the loops."""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from memsgyro_ctrl.kernels.estimators import GRID_LANES
+from memsgyro_ctrl.kernels.estimators import grid_gauss_sum_lanes as _grid_lanes
+from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog
+
+GRID_MAX = GRID_LANES
+grid_gauss_sum_lanes = lanewise(_grid_lanes)
+
+
+@numba.njit
+def _exp_all(x, out):
+    for i in range(x.size):
+        out[i] = vexp(x[i])
+
+
+@numba.njit
+def _log_all(x, out):
+    for i in range(x.size):
+        out[i] = vlog(x[i])
+
+
+def _exp(x):
+    x = np.asarray(x, dtype=float).ravel()
+    out = np.empty_like(x)
+    _exp_all(x, out)
+    return out
+
+
+def _log(x):
+    x = np.asarray(x, dtype=float).ravel()
+    out = np.empty_like(x)
+    _log_all(x, out)
+    return out
+
+
+def _ulps(a, b):
+    return np.abs(a - b) / np.spacing(np.abs(b))
+
+
+def test_exp_is_within_one_ulp_of_numpys_over_its_whole_range():
+    rng = np.random.default_rng(1)
+    x = np.concatenate([rng.uniform(-745, 709.7, 200_000), rng.uniform(-1, 1, 20_000), [0.0, 1.0, -1.0]])
+    ref = np.exp(x)
+    assert _ulps(_exp(x), ref).max() <= 1.0
+    assert _exp([0.0])[0] == 1.0
+
+
+def test_exp_at_the_edges_of_its_range():
+    with np.errstate(over="ignore"):
+        x = np.array([709.78, 709.79, 710.0, 1e300, math.inf, -708.4, -720.0, -745.13, -745.14, -746.0, -1e300,
+                      -math.inf, 5e-324, -5e-324])
+        ref = np.exp(x)
+    got = _exp(x)
+    np.testing.assert_array_equal(got[~np.isfinite(ref) | (ref == 0)], ref[~np.isfinite(ref) | (ref == 0)])
+    fin = np.isfinite(ref) & (ref > 0)
+    assert _ulps(got[fin], ref[fin]).max() <= 1.0  # the subnormal results included
+    assert np.isnan(_exp([math.nan])[0])
+
+
+def test_log_is_within_one_ulp_of_numpys_over_its_whole_range():
+    rng = np.random.default_rng(2)
+    x = np.concatenate([np.exp(rng.uniform(-708, 709, 200_000)), rng.uniform(0.5, 2.0, 20_000),
+                        [5e-324, 1e-310, 2.2250738585072014e-308, 1.7976931348623157e308]])
+    ref = np.log(x)
+    keep = ref != 0.0
+    assert _ulps(_log(x)[keep], ref[keep]).max() <= 1.0
+    assert _log([1.0])[0] == 0.0
+
+
+def test_log_of_zero_negatives_infinity_and_nan():
+    got = _log([0.0, -0.0, -1.0, -math.inf, math.inf, math.nan])
+    assert got[0] == -math.inf and got[1] == -math.inf
+    assert np.isnan(got[2]) and np.isnan(got[3]) and np.isnan(got[5])
+    assert got[4] == math.inf
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0), st.integers(2, GRID_MAX), st.floats(0.05, 3.0),
+       st.floats(-2.0, 2.0), st.floats(0.01, 1.0))
+def test_the_fixed_width_grid_sum_is_the_direct_sum(xp, xv, n, width, c0, d):
+    kappa = 2.0 / width ** 2
+    q = math.exp(-4.0 * kappa * d * d)
+    c = c0 + d * np.arange(n)
+    direct = float(np.sum(np.exp(-kappa * ((xp - c) ** 2 + (xv - c) ** 2))))
+    got = grid_gauss_sum_lanes.py_func(xp, xv, float(n), c0, d, kappa, q)
+    assert got == pytest.approx(direct, rel=1e-12, abs=1e-300)
+
+
+def test_lanewise_kernels_are_the_toolbox_kernels_with_another_exp_and_log():
+    from memsgyro_ctrl.kernels.funnel import ppc_in_funnel, transformed_error
+
+    lw = lanewise(ppc_in_funnel)
+    assert lanewise(ppc_in_funnel) is lw  # made once
+    for zeta in (-0.9, -0.3, 0.0, 0.2, 0.7):
+        e = 0.05 * zeta
+        got = lw(e, 0.0, 0.3, 0.05, -0.2, 1.0, 1.0, 10.0)
+        ref = ppc_in_funnel(e, 0.0, 0.3, 0.05, -0.2, 1.0, 1.0, 10.0)
+        np.testing.assert_allclose(got, ref, rtol=2e-16 * 4, atol=0)
+        assert lanewise(transformed_error)(zeta, 1.0, 1.0) == pytest.approx(0.5 * math.log((1 + zeta) / (1 - zeta)),
+                                                                            rel=4e-16)
+
+
+def test_the_lane_form_is_the_scalar_grid_sum(paper):
+    from memsgyro_ctrl.kernels.estimators import grid_gauss_sum
+
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        xp, xv = rng.uniform(-5, 5, 2)
+        n = int(rng.integers(2, GRID_LANES + 1))
+        kappa, d, c0 = rng.uniform(0.2, 20), rng.uniform(0.05, 1.0), rng.uniform(-2, 0)
+        q = math.exp(-4.0 * kappa * d * d)
+        a = grid_gauss_sum(xp, xv, n, c0, d, kappa, q)
+        b = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)
+        assert b == pytest.approx(a, rel=1e-13, abs=1e-300)
+
+
+def test_a_block_kernel_lanewise_unrolls_its_axis_loop_and_gives_the_same_outputs(paper):
+    from memsgyro_ctrl.blocks.estimators import _hsq, _hsq_lanes, hsq_lanes_ok, mlp_out, pack
+    from memsgyro_ctrl.kernels import vmath
+
+    p = pack(paper)
+    assert hsq_lanes_ok(p)
+    assert not hsq_lanes_ok(pack(paper.replace(n_nodes=GRID_LANES + 1)))
+    fn = vmath._unrolled(mlp_out.py_func, dict(mlp_out.py_func.__globals__))
+    assert fn is not None and fn.__code__.co_code != mlp_out.py_func.__code__.co_code
+    lw = lanewise(mlp_out)
+    assert lanewise(_hsq) is lanewise(_hsq_lanes)  # the lane form stands in for _hsq
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        x, u = rng.normal(0, 1, 2), rng.normal(0, 0.5, 6)
+        y0, y1 = np.zeros(4), np.zeros(4)
+        mlp_out(0.0, x, u, p, y0)
+        lw(0.0, x, u, p, y1)
+        np.testing.assert_allclose(y1, y0, rtol=1e-13, atol=0)
+
+
+def test_unrolling_keeps_what_a_loop_computes():
+    from memsgyro_ctrl.kernels import vmath
+
+    def f(a, out):
+        s = 0.0
+        for i in range(3):
+            s += a[i] * (i + 1)
+            for j in range(1, 3):
+                out[i * 2 + j - 1] = a[i] - j
+        out[6] = s
+        out[7] = i
+
+    g = vmath._unrolled(f, dict(f.__globals__))
+    assert g is not None
+    a = np.array([1.5, -2.0, 4.0])
+    o1, o2 = np.zeros(8), np.zeros(8)
+    f(a, o1)
+    g(a, o2)
+    np.testing.assert_array_equal(o1, o2)
+
+    def h(a, out):
+        for i in range(a.shape[0]):  # not a constant: left alone
+            out[i] = a[i]
+    assert vmath._unrolled(h, dict(h.__globals__)) is None
