@@ -1,0 +1,78 @@
+"""The lane-wise engine on other structures than the paper's: the comparison law and the RBFNN
+(kernels with loops of varying length, kept as they are), the quantizers with sampled memory
+(hysteresis, the event-triggered sender: the ``update`` path), and a diagram with a user's own
+block (one file of the user's code, run in both engines)."""
+
+import math
+
+import control as ct
+import numba
+import numpy as np
+import pytest
+
+import memsgyro_ctrl as mg
+from memsgyro_ctrl import batch
+from memsgyro_ctrl.signals import vec
+
+T, DT, T_FROM = 0.03, 1e-4, 0.015
+
+
+def _same(a, b, exact_counts):
+    assert a["status"] == b["status"]
+    for col in batch.METRIC_COLUMNS:
+        x, y = a[col], b[col]
+        if col.startswith("transmissions") and not exact_counts:
+            assert abs(x - y) <= 2, col
+        elif isinstance(y, float) and math.isnan(y):
+            assert math.isnan(x), col
+        elif isinstance(y, float):
+            assert x == pytest.approx(y, rel=1e-9, abs=1e-12), col
+        else:
+            assert x == y, col
+
+
+@pytest.fixture(scope="module")
+def scenarios(paper):
+    return [paper.replace(Omega_z=w, level_ratio=d, name=f"w{k}")
+            for k, (w, d) in enumerate(zip(np.linspace(0.08, 0.12, 5), np.linspace(0.75, 0.9, 5)))]
+
+
+@pytest.mark.parametrize("structure", [("backstepping", "rbf", "event"), ("ppc", "mlp", "hysteresis")])
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_other_structures_in_lanes(scenarios, structure, mode):
+    c, e, q = structure
+    kw = {"T": T, "dt": DT, "mode": mode, "controller": c, "estimator": e, "quantizer": q, "record": "metrics",
+          "t_from": T_FROM}
+    lanes = mg.simulate_batch(scenarios, lanes=True, **kw)
+    scalar = mg.simulate_batch(scenarios, **kw)
+    assert lanes.info["lanes"] == len(scenarios)
+    for b in range(len(scenarios)):
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=mode == "sampled")
+    assert lanes.metrics["steady_std[0]"].nunique() == len(scenarios)
+
+
+# ----------------------------------------------------------------------------- a user's block
+@numba.njit
+def soft_deadband_out(t, x, u, p, y):
+    """A smooth dead band: u (1 - exp(-(u/b)^2)), per axis."""
+    for i in range(2):
+        r = u[i] / p[i]
+        y[i] = u[i] * (1.0 - math.exp(-r * r))
+
+
+def test_a_users_block_runs_lane_wise_from_the_same_file(paper):
+    q = mg.kernel_block(soft_deadband_out, inputs=vec("u"), outputs=vec("u_q"), params={"band": (0.05, 0.05)},
+                        name="quant")
+    sys = mg.build_closed_loop(paper, quantizer=q)
+    params = [{"band": (b, 2 * b)} for b in (0.01, 0.03, 0.1)]
+    kw = {"T": T, "dt": DT, "record": "metrics", "t_from": T_FROM, "params": params, "mode": "continuous"}
+    lanes = mg.simulate_batch(sys, lanes=True, **kw)
+    scalar = mg.simulate_batch(sys, **kw)
+    assert lanes.info["lanes"] == 3
+    for b in range(3):
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=False)
+    assert lanes.metrics["steady_std[0]"].nunique() == 3  # the bands change the loop
+    # and the block is the python-control system it was (its kernel unchanged by the lane form)
+    assert isinstance(sys, ct.InterconnectedSystem)
+    np.testing.assert_allclose(q.output(0.0, [], [0.1, -0.2]),
+                               [0.1 * (1 - math.exp(-4.0)), -0.2 * (1 - math.exp(-16.0))], rtol=1e-15)
