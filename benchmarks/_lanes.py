@@ -4,8 +4,8 @@ A reference of ``bench_batch.py``, like ``_baseline.py`` and ``_fused.py``, for 
 law (45), MLP (22)-(23), logarithmic quantizer (5), the paper's plant). Nothing in the toolbox
 imports it. Its state, inputs and parameters are arrays of shape ``(n, L)``: every equation is
 evaluated for lane 0..L-1 in a loop of its own, which LLVM compiles to AVX2 code, four scenarios
-per instruction. Three things make those loops vectorise, and the toolbox's engine has none of them
-:
+per instruction. Three things make those loops vectorise (the toolbox's lane-wise engine,
+``compiler/_lanes.py``, is built on the same three):
 
 - ``exp`` and ``log`` without a call: the toolbox's ``vexp`` and ``vlog``
   (:mod:`memsgyro_ctrl.kernels.vmath`), straight-line arithmetic on the float's bits;

@@ -8,10 +8,11 @@ drawn within +-20 %), on numba's threads (``parallel=True``, as many as cores) a
 thread (``parallel=False``); then the wall time against T at B = 100 and against B at T = 0.25 s;
 then B = 1000 in both modes against the single-thread throughput of the hand-written loop
 (``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous), and beside
-it the lane-wise reference ``_lanes.py`` (the same scenarios with the scenarios innermost, the
-toolbox's kernels compiled to AVX2 code: what SIMD gives, which the engine does not do yet); last, a
+it ``simulate_batch(lanes=True)``, the lane-wise engine (``compiler/_lanes.py``: 32 scenarios at
+once, SIMD across them), with how far its figures are from the scalar engine's, and the lane-wise
+reference ``_lanes.py`` (the paper's loop typed out with the scenarios innermost); last, a
 Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
-10,000; 0 skips it), in the sampled mode.
+10,000; 0 skips it), in the sampled mode, in the scalar engine and with ``lanes=True``.
 """
 
 from __future__ import annotations
@@ -37,14 +38,28 @@ def _cfgs(B, seed=0):
     return [cfg.replace(Omega_z=float(w)) for w in cfg.plant.Omega_z * (1 + 0.2 * rng.uniform(-1, 1, B))]
 
 
-def _wall(cfgs, T, parallel=True, repeat=3, mode="sampled"):
+def _wall(cfgs, T, parallel=True, repeat=3, mode="sampled", lanes=False, keep=None):
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        out = mg.simulate_batch(cfgs, T=T, dt=DT, mode=mode, record="metrics", parallel=parallel)
+        out = mg.simulate_batch(cfgs, T=T, dt=DT, mode=mode, record="metrics", parallel=parallel, lanes=lanes)
         best = min(best, time.perf_counter() - t0)
     assert (out.metrics["status"] == "ok").all()
+    if keep is not None:
+        keep.append(out.metrics)
     return best
+
+
+def _agreement(scalar, lanes):
+    """How the lane-wise engine's figures differ from the scalar engine's on the same scenarios."""
+    worst = 0.0
+    for col in ("steady_std[0]", "steady_std[1]", "steady_max[0]", "steady_max[1]", "funnel_margin[0]",
+                "funnel_margin[1]", "peak_u[0]", "peak_u[1]"):
+        a, b = lanes[col].to_numpy(), scalar[col].to_numpy()
+        worst = max(worst, float(np.max(np.abs(a - b) / np.abs(b))))
+    differ = int(((lanes["transmissions[0]"] != scalar["transmissions[0]"])
+                  | (lanes["transmissions[1]"] != scalar["transmissions[1]"])).sum())
+    return worst, differ
 
 
 def _lanes_against(cfg, cd, sampled, thr_base, thr_batch, B=1000, lanes=(16, 64)):
@@ -131,10 +146,17 @@ def main() -> int:
         baseline_run(c, C, x0, DT, n, s, e)
         base = best_of(lambda s=s: baseline_run(c, C, x0, DT, n, s, e), repeat=7)[0]
         _wall(_cfgs(2), 0.01, True, 1, mode)
-        w = _wall(_cfgs(1000), 1.0, True, 1, mode)
-        thr, thr_base = 1000 / w, 1.0 / base
+        _wall(_cfgs(40), 0.01, True, 1, mode, lanes=True)  # compile (or load) the lane-wise module
+        kept = []
+        w = _wall(_cfgs(1000), 1.0, True, 1, mode, keep=kept)
+        wl = _wall(_cfgs(1000), 1.0, True, 1, mode, lanes=True, keep=kept)
+        thr, thr_base, thr_l = 1000 / w, 1.0 / base, 1000 / wl
         print(f"   {mode:10s}: baseline {thr_base:6.1f} scenario-s/s on one thread; batch {thr:7.1f} scenario-s/s "
-              f"= {thr / thr_base:5.2f}x it (target {target:.0f}x)")
+              f"= {thr / thr_base:5.2f}x it; lanes=True {thr_l:7.1f} scenario-s/s = {thr_l / thr_base:5.2f}x it, "
+              f"{thr_l / thr:4.2f}x the batch (target {target:.0f}x)")
+        worst, differ = _agreement(*kept)
+        print(f"      lanes=True against the scalar engine on the 1000: figures within {worst:.1e} relative; "
+              f"transmissions differ in {differ} of the 1000 scenarios")
         _lanes_against(cfg, cd, s, thr_base, thr)
     runs = int(sys.argv[sys.argv.index("--mc-runs") + 1]) if "--mc-runs" in sys.argv else 10000
     if runs:
@@ -145,6 +167,13 @@ def main() -> int:
         mc = mg.monte_carlo(cfg, spread, runs, seed=1, T=1.0, dt=DT, mode="sampled")
         w = time.perf_counter() - t0
         print(f"   {runs} runs in {w:6.1f} s = {runs / w:6.1f} scenario-s/s ({mc.in_funnel_share:.3f} of them in the funnel)")
+        t0 = time.perf_counter()
+        mcl = mg.monte_carlo(cfg, spread, runs, seed=1, T=1.0, dt=DT, mode="sampled", lanes=True)
+        wl = time.perf_counter() - t0
+        print(f"   lanes=True: {runs} runs in {wl:6.1f} s = {runs / wl:6.1f} scenario-s/s ({w / wl:4.2f}x; "
+              f"{mcl.in_funnel_share:.3f} in the funnel)")
+        same = (mcl.runs["status"] == mc.runs["status"]).all()
+        print(f"      the same status in every run: {bool(same)}")
     return 0
 
 

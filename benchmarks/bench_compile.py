@@ -9,7 +9,9 @@ the toolbox, the time of its first use of the simulation API (which imports pyth
 scipy.signal and matplotlib: ``import memsgyro_ctrl`` leaves them until then) and the time of the first call of ``simulate`` (the 0.01 s paper run, PPC + MLP +
 log quantizer), of ``simulate_batch(record="metrics")``, and of ``simulate`` on a new structure
 (the paper's loop with a user's dead-band quantizer block), each minus the time of the same call
-once compiled, i.e. the compile (or cache load) time.
+once compiled, i.e. the compile (or cache load) time; last, apart, the first
+``simulate_batch(lanes=True)`` of 40 scenarios (the lane-wise module, ``compiler/_lanes.py``, in
+its one-group and its threaded form).
 """
 
 from __future__ import annotations
@@ -48,7 +50,9 @@ def user():
                         name="quant")
     mg.simulate(mg.build_closed_loop(cfg, quantizer=q), T=0.01, dt=1e-4, mode="sampled")
 usr = first_and_again(user)
-print(t_import, t_use, sim, bat, usr)
+lanes = first_and_again(lambda: mg.simulate_batch([cfg] * 40, T=0.01, dt=1e-4, mode="sampled", record="metrics",
+                                                  lanes=True))
+print(t_import, t_use, sim, bat, usr, lanes)
 """
 
 
@@ -59,7 +63,7 @@ def _child(cache_dir):
         with open(src, "w") as fh:
             fh.write(_CHILD)
         out = subprocess.run([sys.executable, src], env=env, capture_output=True, text=True, check=True, cwd=work)
-    return [float(v) for v in out.stdout.split()[-5:]]
+    return [float(v) for v in out.stdout.split()[-6:]]
 
 
 def main() -> int:
@@ -67,12 +71,14 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as d:
         cold = _child(d)
         cached = [_child(d) for _ in range(2)][-1]
-    for label, (imp, use, sim, bat, usr) in (("cold  ", cold), ("cached", cached)):
+    for label, (imp, use, sim, bat, usr, lanes) in (("cold  ", cold), ("cached", cached)):
         print(f"   {label}: import {imp:6.2f} s   first use (python-control) +{use:5.2f} s   "
               f"first simulate() +{sim:6.2f} s   first simulate_batch(record='metrics') +{bat:6.2f} s   "
               f"a new structure (user block) +{usr:6.2f} s   total {imp + use + sim + bat + usr:6.2f} s")
-    print(f"   cached, compile alone (the three first calls): {sum(cached[2:]):.2f} s")
-    print(f"   cold / cached (total): {sum(cold) / sum(cached):.1f}x")
+        print(f"           the lane-wise module (first simulate_batch(lanes=True), its serial and threaded "
+              f"forms) +{lanes:6.2f} s")
+    print(f"   cached, compile alone (the three first calls): {sum(cached[2:5]):.2f} s")
+    print(f"   cold / cached (total without the lanes): {sum(cold[:5]) / sum(cached[:5]):.1f}x")
     return 0
 
 
