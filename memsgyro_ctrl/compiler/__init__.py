@@ -21,6 +21,11 @@ Two modes share that one step (see :func:`memsgyro_ctrl.simulate`):
 In both, the outputs of blocks with sampled memory are held over each step, the blocks of time
 alone are read from a table of their values on the grid of stage times, and at the inner stages
 only the blocks that some state derivative depends on are evaluated.
+
+The same plan also writes the diagram's lane-wise module (``compiler/_lanes.py``,
+:func:`lane_module`): 32 scenarios at once, each block in a loop over them that LLVM vectorises,
+the kernels recompiled lane-wise from their own source (:mod:`memsgyro_ctrl.kernels.vmath`). It is
+generated and compiled the first time a batch asks for it (``simulate_batch(..., lanes=True)``).
 """
 
 from __future__ import annotations
