@@ -125,3 +125,17 @@ def test_the_lane_module_is_generated_from_the_diagram(paper):
     assert f"LANES = {_lanes.LANES}" in src
     # one function per block and evaluation at most; the blocks without states shared by both
     assert src.count("def lanes_") < 2 * len(cd.blocks) + 4
+
+
+def test_lanes_with_their_own_functions_of_time(paper):
+    """Each lane's table of the functions of time from its own parameters: lanes that share lane 0's
+    copy its table, the others compute their own (disturbance, reference, funnel)."""
+    cfgs = [paper, paper.replace(dist_cos_amp=(10.0, 5.0)), paper, paper.replace(ref_amp=(0.8, 1.2)),
+            paper.replace(rho_0=(1.3, 0.9), l=8.0), paper.replace(dist_cos_amp=(10.0, 5.0), ref_freq=(3.0, 5.0))]
+    kw = {"T": 0.03, "dt": DT, "record": "metrics", "t_from": 0.015, "mode": "continuous"}
+    lanes = mg.simulate_batch(cfgs, lanes=True, **kw).metrics
+    scalar = mg.simulate_batch(cfgs, **kw).metrics
+    for b in range(len(cfgs)):
+        _compare(lanes.iloc[b], scalar.iloc[b], exact_counts=False)
+    assert lanes.iloc[0].equals(lanes.iloc[2])  # the same scenario twice
+    assert lanes["steady_std[0]"].nunique() == len(cfgs) - 1

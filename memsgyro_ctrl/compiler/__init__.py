@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import ValidationError
 from ..kernel_block import KernelBlock
 from . import _registry
-from ._lanes import LANE_LOOPS, LaneCode, lane_header, lane_index, lane_ok
+from ._lanes import LANE_LOOPS, LaneCode, lane_header, lane_ok
 from ._loops import LOOPS
 
 __all__ = ["AlgebraicLoopError", "CompiledDiagram", "UncompilableBlockError", "cache_dir", "compile"]
@@ -327,6 +327,32 @@ class _Plan:
                 reads(bi, b.partial_feedthrough if m == "partial" else b.feedthrough)
         return mode
 
+    def _lane_fill_time(self) -> list[str]:
+        """The body of the lane-wise ``fill_time``: each block of time alone for lane 0 into the
+        table ``TS``, then for every lane either a copy of it (the lane has lane 0's parameters of
+        the block: the same numbers, computed once) or its own table, computed into ``TU`` (a
+        lane's rows in order: the lanes' table ``TB`` is strided by the lanes)."""
+        F = []
+        for bi in self.time_blocks:
+            b = self.blocks[bi]
+            c0, c1 = self.t_col[bi], self.t_col[bi] + b.noutputs
+            p0, p1 = self.p_off[bi], self.p_off[bi] + len(b.record.pack())
+
+            def comp(lane, dst, bi=bi, b=b, c0=c0, c1=c1, p0=p0, p1=p1):
+                if b.grid_kernel is not None:
+                    return [f"k{bi}_grid(t0, h, n, P[{p0}:{p1}, {lane}], {dst}[0:n, {c0}:{c1}])"]
+                return ["for i in range(n):",
+                        f"    k{bi}_out(t0 + i * h, P[0:0, 0], P[0:0, 0], P[{p0}:{p1}, {lane}], {dst}[i, {c0}:{c1}])"]
+
+            F.append(f"    # {b.name}: lane 0, then every lane (a copy of lane 0's where it has its parameters)")
+            F += ["    " + line for line in comp("0", "TS")]
+            F += ["    for l in range(L):", "        same = True", f"        for j in range({p0}, {p1}):",
+                  "            same &= P[j, l] == P[j, 0]", "        if not same:"]
+            F += ["            " + line for line in comp("l", "TU")]
+            F += ["        for i in range(n):", f"            for c in range({c0}, {c1}):",
+                  "                TB[i, c, l] = TS[i, c] if same else TU[i, c]"]
+        return F
+
     def key(self) -> str:
         s = self.system
         parts = [CODEGEN_VERSION, self.order, self.hold_idx, self.mem_hold_idx, s.connect_map.tobytes(),
@@ -528,13 +554,9 @@ class _Plan:
             else:
                 F += [f"    for i in range(n):  # {b.name}: out at each time",
                       f"        k{bi}_out(t0 + i * h, P[0:0], P[0:0], {psl}, TB[i, {tsl}])"]
-        if lanes:  # every lane's functions of time from its own parameters, into a table of its own, then
-            # into the lanes' table: the grid kernels write a lane's rows in order (the lanes' table is strided)
-            F = (["    for l in range(L):"] + ["    " + line.replace("TB[", "TS[") for line in F]
-                 + ["        for i in range(n):", "            for c in range(NT):",
-                    "                TB[i, c, l] = TS[i, c]"]) if F else []
-            L[-1] = L[-1].replace("(t0, h, n, P, TB, L):", "(t0, h, n, P, TB, L, TS):")
-            F = [lane_index(line) if "P[" in line else line for line in F]
+        if lanes:
+            L[-1] = L[-1].replace("(t0, h, n, P, TB, L):", "(t0, h, n, P, TB, L, TS, TU):")
+            F = self._lane_fill_time()
         L += F or ["    pass"]
         if lanes:
             L += lc.defs

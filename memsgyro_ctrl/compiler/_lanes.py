@@ -195,6 +195,7 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
     P = np.empty((NP1, LANES))
     TB = np.zeros((2 * CH + 1, NT1, LANES))
     TS = np.zeros((2 * CH + 1, NT1))
+    TU = np.zeros((2 * CH + 1, NT1))
     # the offsets of the state and its derivative at a sample instant and at the inner stages, as
     # numbers of an array (not constants: one compiled function per block serves both evaluations)
     offs = np.array([OFF_X, OFF_K1, OFF_XS, OFF_K2])
@@ -240,7 +241,7 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
         t = t0 + k * dt
         ti = 2 * (k % CH)
         if NT > 0 and k % CH == 0:
-            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB, LANES, TS)
+            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB, LANES, TS, TU)
         evaluate_first(t, Wp, Pp, TBp, ti, uext, offs[0], offs[1])
         steady = t >= t_from - 1e-12
         # the figures of merit of the lanes still running (live[l] = 1), as run_metrics keeps them, in
