@@ -275,7 +275,7 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
     lanes : bool
         With ``record="metrics"``: run the scenarios in the lane-wise engine, ``LANES`` (32) at a
         time with SIMD across them (``compiler/_lanes.py``; compiled once per structure, on first
-        use, which takes one to two minutes, then cached on disk). Its figures are the scalar
+        use, which takes about 40 s, then cached on disk). Its figures are the scalar
         engine's to rounding (its ``exp`` and ``log`` are within 1 ulp of the C library's); a
         scenario that a block's lane form does not cover (the basis on centres other than the
         even diagonal grid, or more than ``GRID_LANES`` nodes) runs in the scalar engine.

@@ -189,7 +189,7 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
         Show a tqdm progress bar over the chunks.
     lanes : bool
         Run in the lane-wise engine (see :func:`memsgyro_ctrl.simulate_batch`): several times
-        faster for large ``n``, after a compile of one to two minutes the first time.
+        faster for large ``n``, after a compile of about 40 s the first time.
 
     Returns
     -------
