@@ -139,3 +139,22 @@ def test_lanes_with_their_own_functions_of_time(paper):
         _compare(lanes.iloc[b], scalar.iloc[b], exact_counts=False)
     assert lanes.iloc[0].equals(lanes.iloc[2])  # the same scenario twice
     assert lanes["steady_std[0]"].nunique() == len(cfgs) - 1
+
+
+@pytest.mark.parametrize("bound", [0.5, 194.0])
+def test_a_diverged_lane_is_reported_as_simulate_reports_it(paper, bound):
+    """A bound below |x_p(0)| fails at the first sample; 194 fails in the transient (|abar_1| peaks at
+    195): every lane diverges at the scalar engine's step, where and with the figures up to it."""
+    cfgs = [paper, paper.replace(level_ratio=0.85), paper]
+    res = mg.simulate(paper, T=T, dt=DT, on_violation="stop", divergence_bound=bound)
+    assert res.violation["kind"] == "diverged"
+    kw = {"T": T, "dt": DT, "t_from": T_FROM, "record": "metrics", "divergence_bound": bound}
+    lanes = mg.simulate_batch(cfgs, lanes=True, **kw).metrics
+    scalar = mg.simulate_batch(cfgs, **kw).metrics
+    for b in range(len(cfgs)):
+        _compare(lanes.iloc[b], scalar.iloc[b])
+    row = lanes.iloc[0]
+    assert row["status"] == "diverged"
+    assert row["t_violation"] == pytest.approx(res.violation["t"], abs=1e-12)
+    assert row["violation_where"] == res.violation["where"]
+    np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]], mg.metrics.transmissions(res))
