@@ -429,7 +429,7 @@ class _Plan:
                    "first": "evaluate_first(t, x, P, uext, dx, Y, U, TB, ti)",
                    "inner": "evaluate_inner(t, x, P, uext, dx, Y, U, sampled, hbuf, TB, ti)"}[variant]
             if lanes:
-                sig = f"evaluate_{variant}(t, Wp, Pp, TBp, ti, uext, xo, do" + (", sampled)" if variant == "inner" else ")")
+                sig = f"evaluate_{variant}(t, Wp, Pp, TBp, ti, uext" + (", sampled)" if variant == "inner" else ")")
             E = ["", "", '@numba.njit(inline="always", **_JIT)', f"def {sig}:"]
             gathered = {bi: set() for bi in range(len(blocks))}
             for bi in self.order:
@@ -491,7 +491,7 @@ class _Plan:
             if len(E) == 4:
                 E.append("    pass")
             if lanes:
-                bind = {"x": "xo", "dx": "do"}
+                bind = {"x": "XS", "dx": "K2"}  # both evaluations: the stage state, its derivative
                 return ["", "", "@numba.njit(**_JIT)", f"def {sig}:"] + lc.lines(E[4:], bind)
             return E
 
@@ -521,16 +521,16 @@ class _Plan:
             L += [f"    Yr[{k}] = Y[{k}]" for k in range(self.ny)] or ["    pass"]
         lane_arg = ", L" if lanes else ""
         # capture: the held signals at a sample instant (the memory blocks' outputs always)
-        L += (["", "", "@numba.njit(**_JIT)", "def capture(t, Wp, Pp, TBp, ti, uext, xo, do, sampled):"] if lanes else
+        L += (["", "", "@numba.njit(**_JIT)", "def capture(t, Wp, Pp, TBp, ti, uext, sampled):"] if lanes else
               ["", "", '@numba.njit(inline="always", **_JIT)', "def capture(Y, hbuf, sampled):"])
         C = [f"    hbuf[{hslot[k]}] = Y[{k}]" for k in self.mem_hold_idx]
         only_sampled = [k for k in self.hold_idx if k not in mem_held]
         if only_sampled:
             C.append("    if sampled:")
             C += [f"        hbuf[{hslot[k]}] = Y[{k}]" for k in only_sampled]
-        L += (lc.lines(C, {"x": "xo", "dx": "do"}) if lanes else C) or ["    pass"]
+        L += (lc.lines(C, {"x": "X", "dx": "K2"}) if lanes else C) or ["    pass"]
         # update: the sampled memory after the sample instant, from the outputs and inputs at it
-        L += (["", "", "@numba.njit(**_JIT)", "def update(t, Wp, Pp, TBp, ti, uext, xo, do):"] if lanes else
+        L += (["", "", "@numba.njit(**_JIT)", "def update(t, Wp, Pp, TBp, ti, uext):"] if lanes else
               ["", "", '@numba.njit(inline="always", **_JIT)', "def update(t, x, P, uext, Y, U, xm):"])
         M = []
         for bi in self.mem_blocks:
@@ -539,7 +539,7 @@ class _Plan:
             M += ["    " + line for line in gather(bi, b, [j for j in range(b.ninputs) if j not in b.feedthrough])]
             M.append(f"    k{bi}_update(t, {args(bi, b)}, Y[{sl(self.y_off[bi], b.noutputs)}], xm[0:{b.nstates}])")
             M.append(f"    x[{sl(self.x_off[bi], b.nstates)}] = xm[0:{b.nstates}]")
-        L += (lc.lines(M, {"x": "xo", "dx": "do"}) if lanes else M) or ["    pass"]
+        L += (lc.lines(M, {"x": "X", "dx": "K2"}) if lanes else M) or ["    pass"]
         L.append(f"\n\nHAS_MEMORY = {bool(self.mem_blocks)}")
         # fill_time: the outputs of the blocks of time alone at t0 + i h, i < n, into the rows of TB
         L += ["", "", '@numba.njit(inline="always", **_JIT)', f"def fill_time(t0, h, n, P, TB{lane_arg}):"]

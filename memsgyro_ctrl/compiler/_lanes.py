@@ -42,10 +42,13 @@ class LaneCode:
     comment) or around a test of the mode (``if sampled:``, the same for every lane) becomes a call
     of a function of its own, compiled on its own (numba's type inference of one function holding
     every block's kernels twice took minutes), which loops over the lanes. The arrays it works on
-    are rows of one workspace ``W`` of the constant width LANES, at offsets fixed in the code (the
-    state ``x`` and its derivative ``dx`` at offsets the caller passes: the state at a sample
-    instant or at an inner stage), so that LLVM knows how far apart the rows of an array are and
-    tests the overlap of whole arrays only. Two loops of the same text are one function.
+    are rows of one workspace ``W`` of the constant width LANES, at offsets fixed in the code, the
+    state ``x`` and its derivative ``dx`` included (every evaluation reads the stage state ``XS``
+    and writes ``K2``: the time loop copies the state at a sample instant into ``XS`` first), so
+    that LLVM knows how far apart the rows are and that no row a loop writes overlaps one it reads:
+    it then vectorises a block with states without a test of overlap at run time. (With the offsets
+    of ``x`` and ``dx`` as run-time arguments, LLVM gave up on every block that reads a state and
+    writes a signal: "too many memory checks needed".) Two loops of the same text are one function.
     """
 
     def __init__(self):
@@ -53,10 +56,9 @@ class LaneCode:
         self._by_body: dict[str, str] = {}
 
     def lines(self, lines: list[str], bind: dict[str, str]) -> list[str]:
-        """The lane-wise body of a scalar evaluation's ``lines``; ``bind`` names the variables that
-        hold the offsets in the workspace of ``x`` and ``dx`` (the state at a sample instant or at
-        an inner stage): the functions take them as arguments (run-time numbers, not constants of
-        the code, so that numba compiles one function for both evaluations)."""
+        """The lane-wise body of a scalar evaluation's ``lines``; ``bind`` names the workspace's
+        arrays that ``x`` and ``dx`` are (``{"x": "XS", "dx": "K2"}`` in the evaluations, ``X`` in
+        the memory's update at a sample instant): constants of the code."""
         out: list[str] = []
         seg: list[tuple[int, str]] = []
 
@@ -88,10 +90,10 @@ class LaneCode:
                 head.append("    P = numba.carray(Pp, (NP1, LANES))")
             elif name == "TB":
                 head.append("    TB = numba.carray(TBp, (2 * CH + 1, NT1, LANES))")
-            elif name == "x":  # the state, or the stage state: at the offset the caller passes
-                head.append("    x = numba.carray(at(Wp, xo), (ROWS_X, LANES))")
+            elif name == "x":  # the stage state, or the state at a sample instant
+                head.append(f"    x = numba.carray(at(Wp, OFF_{bind['x']}), (ROWS_X, LANES))")
             elif name == "dx":
-                head.append("    dx = numba.carray(at(Wp, do), (ROWS_X, LANES))")
+                head.append(f"    dx = numba.carray(at(Wp, OFF_{bind['dx']}), (ROWS_X, LANES))")
             else:
                 arr = name.upper() if name not in ("U", "Y") else name
                 head.append(f"    {name} = numba.carray(at(Wp, OFF_{arr}), (ROWS_{arr}, LANES))")
@@ -100,18 +102,18 @@ class LaneCode:
         if name is None:
             name = f"lanes_{len(self._by_body)}"
             self._by_body[text] = name
-            self.defs += ["", "", "@numba.njit(**_JIT)", f"def {name}(t, Wp, Pp, TBp, ti, uext, xo, do):", text]
-        return f"{name}(t, Wp, Pp, TBp, ti, uext, {bind['x']}, {bind['dx']})"
+            self.defs += ["", "", "@numba.njit(**_JIT)", f"def {name}(t, Wp, Pp, TBp, ti, uext):", text]
+        return f"{name}(t, Wp, Pp, TBp, ti, uext)"
 
 
 #: The arrays of the workspace W, in their order: the state and its initial value, the RK4 stages
-#: and the stage state, the signals and inputs, the held signals, the sampled memory.
-_ROWS = ("X", "X0", "K1", "K2", "K3", "K4", "XS", "Y", "U", "HBUF", "XM")
+#: (the derivative every evaluation writes, K2, and the two sums of advance) and the stage state, the signals and inputs, the held signals, the sampled memory.
+_ROWS = ("X", "X0", "K2", "K3", "K4", "XS", "Y", "U", "HBUF", "XM")
 
 
 def lane_header(plan) -> list[str]:
     """The lane-wise module's constants: LANES and the workspace's layout (row offsets, sizes)."""
-    rows = {"X": "NX1", "X0": "NX1", "K1": "NX1", "K2": "NX1", "K3": "NX1", "K4": "NX1", "XS": "NX1",
+    rows = {"X": "NX1", "X0": "NX1", "K2": "NX1", "K3": "NX1", "K4": "NX1", "XS": "NX1",
             "Y": "NY1", "U": "NU1", "HBUF": "NH1", "XM": "NM1"}
     L = ["from memsgyro_ctrl.compiler._stack import at, data_pointer", "",
          "#: Scenarios per group: the second axis of every lane array, a constant of the code (every row of",
@@ -154,25 +156,25 @@ LANES = 32
 LANE_LOOPS = r'''
 
 @numba.njit(**_JIT)
-def advance(t, dt, Wp, Pp, TBp, ti, uext, sampled, offs):
+def advance(t, dt, Wp, Pp, TBp, ti, uext, sampled):
     # the scalar advance (_loops.py) lane by lane: the same arithmetic in the same order, on the
-    # NX * LANES contiguous numbers of each array of the workspace
+    # NX * LANES contiguous numbers of each array of the workspace; the derivative at the sample
+    # instant (the scalar k1) is in K2, where every evaluation writes it
     n = NX * LANES
     x = numba.carray(at(Wp, OFF_X), n)
-    k1 = numba.carray(at(Wp, OFF_K1), n)
     k2 = numba.carray(at(Wp, OFF_K2), n)
     k3 = numba.carray(at(Wp, OFF_K3), n)
     k4 = numba.carray(at(Wp, OFF_K4), n)
     xs = numba.carray(at(Wp, OFF_XS), n)
     for i in range(n):
-        k3[i] = k1[i]
-        k4[i] = k1[i]
+        k3[i] = k2[i]
+        k4[i] = k2[i]
     for s in range(3):
         c = 0.5 if s < 2 else 1.0
         w = 2.0 if s < 2 else 1.0
         for i in range(n):
             xs[i] = x[i] + c * dt * k3[i]
-        evaluate_inner(t + c * dt, Wp, Pp, TBp, ti + 1 if s < 2 else ti + 2, uext, offs[2], offs[3], sampled)
+        evaluate_inner(t + c * dt, Wp, Pp, TBp, ti + 1 if s < 2 else ti + 2, uext, sampled)
         for i in range(n):
             k4[i] += w * k2[i]
             k3[i] = k2[i]
@@ -196,12 +198,12 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
     TB = np.zeros((2 * CH + 1, NT1, LANES))
     TS = np.zeros((2 * CH + 1, NT1))
     TU = np.zeros((2 * CH + 1, NT1))
-    # the offsets of the state and its derivative at a sample instant and at the inner stages, as
-    # numbers of an array (not constants: one compiled function per block serves both evaluations)
-    offs = np.array([OFF_X, OFF_K1, OFF_XS, OFF_K2])
     Wp = data_pointer(W)
     Pp = data_pointer(P)
     TBp = data_pointer(TB)
+    nx = NX * LANES
+    xa = numba.carray(at(Wp, OFF_X), nx)
+    xs = numba.carray(at(Wp, OFF_XS), nx)
     mon_lo = np.empty((max(nm, 1), LANES))
     mon_hi = np.empty((max(nm, 1), LANES))
     for l in range(L):
@@ -242,7 +244,9 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
         ti = 2 * (k % CH)
         if NT > 0 and k % CH == 0:
             fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB, LANES, TS, TU)
-        evaluate_first(t, Wp, Pp, TBp, ti, uext, offs[0], offs[1])
+        for i in range(nx):  # every evaluation reads the stage state XS
+            xs[i] = xa[i]
+        evaluate_first(t, Wp, Pp, TBp, ti, uext)
         steady = t >= t_from - 1e-12
         # the figures of merit of the lanes still running (live[l] = 1), as run_metrics keeps them, in
         # selects rather than branches so that the loops vectorise
@@ -305,10 +309,10 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
             if not alive[l]:  # a failed lane goes on from its initial state: finite numbers, unused
                 for j in range(NX):
                     W[R_X + j, l] = W[R_X0 + j, l]
-        capture(t, Wp, Pp, TBp, ti, uext, offs[0], offs[1], sampled)
+        capture(t, Wp, Pp, TBp, ti, uext, sampled)
         if HAS_MEMORY:
-            update(t, Wp, Pp, TBp, ti, uext, offs[0], offs[1])
-        advance(t, dt, Wp, Pp, TBp, ti, uext, sampled, offs)
+            update(t, Wp, Pp, TBp, ti, uext)
+        advance(t, dt, Wp, Pp, TBp, ti, uext, sampled)
     for l in range(nl):
         kl = k_last[l]
         c = cnt[l]
