@@ -8,10 +8,10 @@ import math
 import numba
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from memsgyro_ctrl.kernels.estimators import GRID_LANES
+from memsgyro_ctrl.kernels.estimators import GRID_LANES, grid_lanes_ok
 from memsgyro_ctrl.kernels.estimators import grid_gauss_sum_lanes as _grid_lanes
 from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog
 
@@ -92,9 +92,10 @@ def test_log_of_zero_negatives_infinity_and_nan():
 def test_the_fixed_width_grid_sum_is_the_direct_sum(xp, xv, n, width, c0, d):
     kappa = 2.0 / width ** 2
     q = math.exp(-4.0 * kappa * d * d)
+    assume(grid_lanes_ok(n, q))  # the grids the lane form is for (narrower ones: the scalar engine)
     c = c0 + d * np.arange(n)
     direct = float(np.sum(np.exp(-kappa * ((xp - c) ** 2 + (xv - c) ** 2))))
-    got = grid_gauss_sum_lanes.py_func(xp, xv, float(n), c0, d, kappa, q)
+    got = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)  # compiled: q / 0 is inf there, unused
     assert got == pytest.approx(direct, rel=1e-12, abs=1e-300)
 
 
@@ -133,6 +134,7 @@ def test_a_block_kernel_lanewise_unrolls_its_axis_loop_and_gives_the_same_output
     p = pack(paper)
     assert hsq_lanes_ok(p)
     assert not hsq_lanes_ok(pack(paper.replace(n_nodes=GRID_LANES + 1)))
+    assert not hsq_lanes_ok(pack(paper.replace(width=1e-3)))  # q = exp(-4 kappa d^2) underflows
     fn = vmath._unrolled(mlp_out.py_func, dict(mlp_out.py_func.__globals__))
     assert fn is not None and fn.__code__.co_code != mlp_out.py_func.__code__.co_code
     lw = lanewise(mlp_out)

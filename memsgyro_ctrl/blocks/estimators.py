@@ -12,13 +12,13 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.estimators import (
-    GRID_LANES,
     basis,
     basis_sq_norm,
     diagonal_grid,
     grid_basis,
     grid_gauss_sum,
     grid_gauss_sum_lanes,
+    grid_lanes_ok,
     grid_ratio_step,
     mlp_output,
     mlp_rate,
@@ -90,9 +90,10 @@ def _hsq_lanes(x_p, x_v, p):
 
 
 def hsq_lanes_ok(p) -> bool:
-    """Whether :func:`_hsq_lanes` holds for this ``p``: the centres are the even diagonal grid, of at
-    most ``GRID_LANES`` nodes (other centres run in the scalar engine)."""
-    return bool(p[_GRID] != 0.0 and p[_N] <= GRID_LANES)
+    """Whether :func:`_hsq_lanes` holds for this ``p``: the centres are the even diagonal grid that
+    :func:`~memsgyro_ctrl.kernels.estimators.grid_lanes_ok` accepts (at most ``GRID_LANES`` nodes;
+    other centres run in the scalar engine)."""
+    return bool(p[_GRID] != 0.0 and grid_lanes_ok(p[_N], p[_GRID + 4]))
 
 
 @kernel

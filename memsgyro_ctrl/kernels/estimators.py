@@ -127,19 +127,24 @@ GRID_LANES = 10
 def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
     """:func:`grid_gauss_sum` with a fixed number of terms, for a loop over scenarios to vectorise:
     from the node nearest the peak up and down ``GRID_LANES - 1`` nodes each, the terms past the
-    grid's ends masked to zero; no branch, no loop of varying length, a third ``exp`` for the
-    ratio downwards (no division, no test of underflow). The same terms summed in the same order
-    from the peak outwards, upper and lower walk interleaved: within a few ulp of
+    grid's ends masked to zero; no branch, no loop of varying length. The ratio downwards is
+    ``q / r_up`` (the two ratios at the peak multiply to ``q``), always a division: it is exact to
+    rounding wherever the lower walk is used, since there ``r_up >= q`` (the node nearest the
+    peak has ``c_js - m <= d/2``), and ``q`` is a normal number for the grids
+    :func:`grid_lanes_ok` accepts; where ``r_up`` overflows (the peak far above the grid) the
+    quotient is 0 for terms below ``1e-308`` of the first. The same terms summed in the same
+    order from the peak outwards, upper and lower walk interleaved: within a few ulp of
     :func:`grid_gauss_sum`. Grids of ``n <= GRID_LANES`` nodes."""
     m = 0.5 * (x_p + x_v)
     delta = x_p - x_v
     js = math.floor((m - c0) / d + 0.5)
     js = js if js > 0.0 else 0.0  # noqa: FURB136 (selects, not max: also NaN gives 0, as in _grid_start)
     js = js if js < n - 1.0 else n - 1.0  # noqa: FURB136
+    above = n - 1.0 - js  # nodes above the peak's; js of them below
     us = c0 + js * d - m
     s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
     ru = math.exp(-2.0 * kappa * (2.0 * us * d + d * d))
-    rd = math.exp(-2.0 * kappa * (d * d - 2.0 * us * d))
+    rd = q / ru
     gu = s
     gd = s
     for k in range(1, GRID_LANES):
@@ -147,8 +152,15 @@ def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
         ru *= q
         gd *= rd
         rd *= q
-        s += (gu if js + k < n else 0.0) + (gd if js - k >= 0.0 else 0.0)
+        s += (gu if k <= above else 0.0) + (gd if k <= js else 0.0)
     return s
+
+
+def grid_lanes_ok(n, q) -> bool:
+    """Whether :func:`grid_gauss_sum_lanes` holds for a grid of ``n`` nodes with ratio step ``q``
+    (plain Python): at most ``GRID_LANES`` nodes, and ``q`` far from underflow (``q >= 1e-300``,
+    i.e. ``4 kappa d^2 <= 690``: Gaussians narrower than that do not overlap their neighbours)."""
+    return bool(n <= GRID_LANES and q >= 1e-300)
 
 
 @kernel
