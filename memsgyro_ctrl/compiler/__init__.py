@@ -362,9 +362,10 @@ class _Plan:
         return hashlib.sha256(repr(parts).encode()).hexdigest()[:24]
 
     # -- code --------------------------------------------------------------------------
-    def source(self, key: str, lanes: bool = False) -> str:
+    def source(self, key: str, lanes: bool = False, rows_p=frozenset()) -> str:
         """The generated module's text; with ``lanes``, the lane-wise module (``compiler/_lanes.py``):
-        the same evaluations of the diagram over L scenarios at once, each block in a loop of its own."""
+        the same evaluations of the diagram over L scenarios at once, each block in a loop of its own
+        (``rows_p``: the blocks whose kernels stay scalar there, :class:`~._lanes.LaneCode`)."""
         s, blocks = self.system, self.blocks
         sampled_held = set(self.hold_idx)
         mem_held = set(self.mem_hold_idx)
@@ -495,7 +496,7 @@ class _Plan:
                 return ["", "", "@numba.njit(**_JIT)", f"def {sig}:"] + lc.lines(E[4:], bind)
             return E
 
-        lc = LaneCode()
+        lc = LaneCode(rows_p)
         if lanes:
             L += lane_header(self)
         for variant in ("first", "inner") if lanes else ("direct", "first", "inner"):
@@ -845,19 +846,22 @@ _LANE_MODULES: dict[str, object] = {}
 def lane_module(cd: CompiledDiagram):
     """The lane-wise module of a compiled diagram (``compiler/_lanes.py``), generated, compiled and
     cached on first use: every block's kernels compiled lane-wise, then the lane-wise step."""
-    from ..kernels.vmath import lanewise
+    from ..kernels.vmath import lanewise, scalar_in_lanes
 
     with _LOCK:
         mod = _LANE_MODULES.get(cd.key)
         if mod is None:
             kernels = {}
+            rows_p = set()
             for bi, b in enumerate(cd.plan.blocks):
                 for role in ("out", "rhs", "update", "grid", "partial"):
                     k = getattr(b, f"{role}_kernel")
                     if k is not None:
                         kernels[(bi, f"{role}:lanes")] = lanewise(k)
+                        if role != "grid" and scalar_in_lanes(k):
+                            rows_p.add(bi)
             _registry.add(cd.key, kernels)
-            mod = _load(cd.key, cd.plan.source(cd.key, lanes=True), prefix="lanes")
+            mod = _load(cd.key, cd.plan.source(cd.key, lanes=True, rows_p=frozenset(rows_p)), prefix="lanes")
             _LANE_MODULES[cd.key] = mod
         return mod
 

@@ -51,9 +51,15 @@ class LaneCode:
     writes a signal: "too many memory checks needed".) Two loops of the same text are one function.
     """
 
-    def __init__(self):
+    def __init__(self, rows_p=frozenset()):
         self.defs: list[str] = []
         self._by_body: dict[str, str] = {}
+        #: the blocks whose kernels stay scalar code in the lanes (:func:`~memsgyro_ctrl.kernels.vmath.scalar_in_lanes`):
+        #: their lane loops read each scenario's parameters as a contiguous row of ``PT`` (``P``
+        #: transposed, behind it in the same buffer), not as a column of ``P`` strided by LANES. A
+        #: table searched one scenario at a time costs about half as much so (a quantizer's: 10
+        #: against 23 ns a call, measured).
+        self.rows_p = frozenset(rows_p)
 
     def lines(self, lines: list[str], bind: dict[str, str]) -> list[str]:
         """The lane-wise body of a scalar evaluation's ``lines``; ``bind`` names the workspace's
@@ -83,11 +89,16 @@ class LaneCode:
 
     def _function(self, stmts: list[str], bind: dict[str, str]) -> str:
         body = [lane_index(t) for t in stmts]
-        used = sorted({m.group(1) for t in body for m in _LANE_ARRAYS.finditer(t)})
+        if {int(b) for t in stmts for b in re.findall(r"\bk(\d+)_", t)} & self.rows_p:
+            body = [re.sub(r"\bP\[([^\[\]]*), l\]", r"PT[l, \1]", t) for t in body]
+        used = sorted({m.group(1) for t in body for m in _LANE_ARRAYS.finditer(t)} |
+                      ({"PT"} if any("PT[" in t for t in body) else set()))
         head = []
         for name in used:
             if name == "P":
                 head.append("    P = numba.carray(Pp, (NP1, LANES))")
+            elif name == "PT":
+                head.append("    PT = numba.carray(at(Pp, NP1 * LANES), (LANES, NP1))")
             elif name == "TB":
                 head.append("    TB = numba.carray(TBp, (2 * CH + 1, NT1, LANES))")
             elif name == "x":  # the stage state, or the state at a sample instant
@@ -194,7 +205,7 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
     L = LANES
     nm = mon_idx.shape[0]
     W = np.zeros((NWROWS, LANES))
-    P = np.empty((NP1, LANES))
+    P = np.empty((2 * NP1, LANES))  # the parameters (NP1, LANES), then the same transposed, PT (LANES, NP1)
     TB = np.zeros((2 * CH + 1, NT1, LANES))
     TS = np.zeros((2 * CH + 1, NT1))
     TU = np.zeros((2 * CH + 1, NT1))
@@ -216,6 +227,10 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
         for m in range(nm):
             mon_lo[m, l] = lo_in[s, m]
             mon_hi[m, l] = hi_in[s, m]
+    PT = numba.carray(at(Pp, NP1 * LANES), (LANES, NP1))
+    for l in range(L):
+        for j in range(NP1):
+            PT[l, j] = P[j, l]
     OK = np.ones(LANES)
     xc = np.empty(NX1)
     yc = np.empty(NY1)

@@ -29,7 +29,7 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
-__all__ = ["lane_form", "lanewise", "vexp", "vlog"]
+__all__ = ["lane_form", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
 
 _JIT = {"inline": "always", "error_model": "numpy", "cache": True, "nogil": True}
 
@@ -183,6 +183,16 @@ def lanewise(kernel):
     out = numba.njit(inline="always", error_model="numpy", nogil=True)(fn)
     _LANEWISE[f] = out
     return out
+
+
+def scalar_in_lanes(kernel) -> bool:
+    """Whether :func:`lanewise` keeps ``kernel``, or a kernel it calls, as scalar code (a loop of
+    varying length, short of a lane form): the lane loop that calls it then runs one scenario at a
+    time, and the lane-wise module hands it each scenario's parameters contiguous
+    (``compiler/_lanes.py``)."""
+    f = getattr(kernel, "py_func", kernel)
+    f = _LANE_FORMS.get(f, f)
+    return _varying_loop(f)
 
 
 def _global_names(code) -> set:
