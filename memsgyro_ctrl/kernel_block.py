@@ -129,6 +129,7 @@ class ConfigRecord(ParamRecord):
         self._defaults = {n: cfg.get(n) for n in self.names}
         self._p = packer(cfg)
         self._last = (None, None)
+        self._last_cfg = (None, None)
 
     def defaults(self) -> dict:
         return dict(self._defaults)
@@ -152,8 +153,25 @@ class ConfigRecord(ParamRecord):
         return p
 
     def pack_config(self, cfg) -> np.ndarray:
-        """``p`` of another configuration (the same structure): what a batch of scenarios packs."""
-        return self.packer(cfg)
+        """``p`` of another configuration (the same structure): what a batch of scenarios packs.
+
+        A packer reads only the block's ``names`` of ``cfg`` (``tests/test_kernel_block.py`` holds
+        every toolbox block to it), so a configuration whose values of them equal the last one's
+        gets the last ``p`` again without packing: a Monte Carlo run that varies the plant packs the
+        quantizer's table and the estimator's grid once, not once a scenario.
+        """
+        key = tuple(cfg.get(n) for n in self.names)
+        last_key, last_p = self._last_cfg
+        try:
+            same = last_key is not None and bool(key == last_key)
+        except (TypeError, ValueError):  # values that do not compare as one bool: pack again
+            same = False
+        if same:
+            return last_p
+        p = self.packer(cfg)
+        p.setflags(write=False)
+        self._last_cfg = (key, p)
+        return p
 
 
 def _same(a, b) -> bool:

@@ -120,3 +120,49 @@ def test_nan_free_outside_the_funnel(paper):
     x[sys.state_labels.index("gyro_x_p[1]")] = -5.0  # far below the funnel
     assert np.all(np.isfinite(sys.dynamics(0.0, x, [])))
     assert np.all(np.isfinite(sys.output(0.0, x, [])))
+
+
+def _perturbed(v):
+    """A nearby value of a configuration field (numbers moved by 1 %), or None for a non-number."""
+    if isinstance(v, bool) or v is None or isinstance(v, str):
+        return None
+    if isinstance(v, (int, float)):
+        return type(v)(v * 1.01 + (1 if isinstance(v, int) else 1e-3))
+    if isinstance(v, tuple):
+        parts = [_perturbed(x) for x in v]
+        return None if any(p is None for p in parts) else tuple(parts)
+    return None
+
+
+@pytest.mark.parametrize("structure", [("ppc", "mlp", "log"), ("backstepping", "rbf", "event"),
+                                       ("ppc", "mlp", "hysteresis"), ("ppc", "rbf", "uniform")])
+def test_every_packer_reads_only_its_blocks_names(paper, structure):
+    """ConfigRecord.pack_config reuses the last p when the block's names have the same values: sound
+    only if p depends on nothing else of the configuration. Every other parameter, moved, leaves
+    each toolbox block's p as it was, or moves one of its names with it (n_nodes moves the centres);
+    and pack_config gives the packer's p, alternating between two configurations."""
+    from memsgyro_ctrl.kernel_block import ConfigRecord
+    from memsgyro_ctrl.params import Config
+
+    c, e, q = structure
+    cd = mg.compile(mg.build_closed_loop(paper, controller=c, estimator=e, quantizer=q))
+    records = [b.record for b in cd.plan.blocks if isinstance(b.record, ConfigRecord)]
+    assert len(records) >= 6
+    moved = 0
+    for name in Config.flat_names():
+        v = _perturbed(paper.get(name))
+        if v is None:
+            continue
+        try:
+            other = paper.replace(**{name: v})
+        except mg.ValidationError:
+            continue
+        moved += 1
+        for rec in records:
+            before, after = rec.packer(paper), rec.packer(other)
+            if name not in rec.names and not np.array_equal(after, before):
+                assert [other.get(n) for n in rec.names] != [paper.get(n) for n in rec.names], \
+                    f"{name} changes the p of {rec.names} and none of them"
+            np.testing.assert_array_equal(rec.pack_config(other), after)
+            np.testing.assert_array_equal(rec.pack_config(paper), before)
+    assert moved >= 30

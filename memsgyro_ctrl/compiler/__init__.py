@@ -662,9 +662,11 @@ class CompiledDiagram:
     def limits(self, P: np.ndarray):
         """``(signal index, lo, hi, enforced)`` arrays of every limited output for ``P``."""
         idx, lo, hi, on = [], [], [], []
+        ends = list(self.plan.p_off[1:]) + [self.np]
         for bi, b in enumerate(self.blocks):
-            p = P[self.plan.p_off[bi]:self.plan.p_off[bi] + len(b.record.pack())]
-            i, a, c = b.limit_arrays(p)
+            if b.limits is None:  # no limited output (a batch calls this once a scenario)
+                continue
+            i, a, c = b.limit_arrays(P[self.plan.p_off[bi]:ends[bi]])
             idx += list(i + self.plan.y_off[bi])
             lo += list(a)
             hi += list(c)
