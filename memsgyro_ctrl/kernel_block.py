@@ -129,7 +129,11 @@ class ConfigRecord(ParamRecord):
         self._defaults = {n: cfg.get(n) for n in self.names}
         self._p = packer(cfg)
         self._last = (None, None)
-        self._last_cfg = (None, None)
+        from .params import FLAT_NAMES
+
+        #: the configuration's groups (frozen records) the names live in
+        self._groups = tuple(sorted({FLAT_NAMES[n][0] for n in self.names if n in FLAT_NAMES}))
+        self._last_cfg = (None, None, None)
 
     def defaults(self) -> dict:
         return dict(self._defaults)
@@ -160,17 +164,21 @@ class ConfigRecord(ParamRecord):
         gets the last ``p`` again without packing: a Monte Carlo run that varies the plant packs the
         quantizer's table and the estimator's grid once, not once a scenario.
         """
+        groups = tuple(getattr(cfg, g, None) for g in self._groups)
+        last_groups, last_key, last_p = self._last_cfg
+        if last_groups is not None and all(a is b for a, b in zip(groups, last_groups)):
+            return last_p  # the same (frozen) records: the same values
         key = tuple(cfg.get(n) for n in self.names)
-        last_key, last_p = self._last_cfg
         try:
             same = last_key is not None and bool(key == last_key)
         except (TypeError, ValueError):  # values that do not compare as one bool: pack again
             same = False
         if same:
+            self._last_cfg = (groups, last_key, last_p)
             return last_p
         p = self.packer(cfg)
         p.setflags(write=False)
-        self._last_cfg = (key, p)
+        self._last_cfg = (groups, key, p)
         return p
 
 
