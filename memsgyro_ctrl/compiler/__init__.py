@@ -329,9 +329,10 @@ class _Plan:
 
     def _lane_fill_time(self) -> list[str]:
         """The body of the lane-wise ``fill_time``: each block of time alone for lane 0 into the
-        table ``TS``, then for every lane either a copy of it (the lane has lane 0's parameters of
-        the block: the same numbers, computed once) or its own table, computed into ``TU`` (a
-        lane's rows in order: the lanes' table ``TB`` is strided by the lanes)."""
+        table ``TS`` and copied into every lane of ``TB`` (row by row, the lanes innermost: a copy
+        lane by lane, strided by the lanes, cost 31 ns a lane-step of the paper's loop), then, for
+        each lane with other parameters of the block than lane 0's, its own table, computed into
+        ``TU`` and copied into its lane."""
         F = []
         for bi in self.time_blocks:
             b = self.blocks[bi]
@@ -344,13 +345,16 @@ class _Plan:
                 return ["for i in range(n):",
                         f"    k{bi}_out(t0 + i * h, P[0:0, 0], P[0:0, 0], P[{p0}:{p1}, {lane}], {dst}[i, {c0}:{c1}])"]
 
-            F.append(f"    # {b.name}: lane 0, then every lane (a copy of lane 0's where it has its parameters)")
+            F.append(f"    # {b.name}: lane 0's table into every lane (the lanes innermost: contiguous stores), then")
+            F.append("    # its own for each lane that has other parameters of the block")
             F += ["    " + line for line in comp("0", "TS")]
-            F += ["    for l in range(L):", "        same = True", f"        for j in range({p0}, {p1}):",
+            F += ["    for i in range(n):", f"        for c in range({c0}, {c1}):", "            v = TS[i, c]",
+                  "            for l in range(L):", "                TB[i, c, l] = v"]
+            F += ["    for l in range(1, L):", "        same = True", f"        for j in range({p0}, {p1}):",
                   "            same &= P[j, l] == P[j, 0]", "        if not same:"]
             F += ["            " + line for line in comp("l", "TU")]
-            F += ["        for i in range(n):", f"            for c in range({c0}, {c1}):",
-                  "                TB[i, c, l] = TS[i, c] if same else TU[i, c]"]
+            F += ["            for i in range(n):", f"                for c in range({c0}, {c1}):",
+                  "                    TB[i, c, l] = TU[i, c]"]
         return F
 
     def key(self) -> str:
