@@ -849,25 +849,33 @@ def _inlined(kernel):
 _LANE_MODULES: dict[str, object] = {}
 
 
+def scalar_lane_blocks(cd: CompiledDiagram) -> frozenset:
+    """The blocks of ``cd`` with a kernel that stays scalar code in the lane-wise module
+    (:func:`~memsgyro_ctrl.kernels.vmath.scalar_in_lanes`; the functions of time alone do not count,
+    the lanes fill their table outside the lane loops): their lane loops read each scenario's
+    parameters as a contiguous row (``compiler/_lanes.py``, ``LaneCode``)."""
+    from ..kernels.vmath import scalar_in_lanes
+
+    return frozenset(bi for bi, b in enumerate(cd.plan.blocks) for role in ("out", "rhs", "update", "partial")
+                     if getattr(b, f"{role}_kernel") is not None and scalar_in_lanes(getattr(b, f"{role}_kernel")))
+
+
 def lane_module(cd: CompiledDiagram):
     """The lane-wise module of a compiled diagram (``compiler/_lanes.py``), generated, compiled and
     cached on first use: every block's kernels compiled lane-wise, then the lane-wise step."""
-    from ..kernels.vmath import lanewise, scalar_in_lanes
+    from ..kernels.vmath import lanewise
 
     with _LOCK:
         mod = _LANE_MODULES.get(cd.key)
         if mod is None:
             kernels = {}
-            rows_p = set()
             for bi, b in enumerate(cd.plan.blocks):
                 for role in ("out", "rhs", "update", "grid", "partial"):
                     k = getattr(b, f"{role}_kernel")
                     if k is not None:
                         kernels[(bi, f"{role}:lanes")] = lanewise(k)
-                        if role != "grid" and scalar_in_lanes(k):
-                            rows_p.add(bi)
             _registry.add(cd.key, kernels)
-            mod = _load(cd.key, cd.plan.source(cd.key, lanes=True, rows_p=frozenset(rows_p)), prefix="lanes")
+            mod = _load(cd.key, cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd)), prefix="lanes")
             _LANE_MODULES[cd.key] = mod
         return mod
 

@@ -1,0 +1,165 @@
+"""Where the lane-wise engine's time goes: each lane loop timed alone, then blocks taken out.
+
+Run: ``python benchmarks/bench_lanes.py``
+
+The lane-wise module of the paper's loop (``compiler/_lanes.py``, 32 scenarios at once):
+
+1. each of its lane functions (a block's part of an evaluation, one loop over the lanes) called
+   2,000 times on the workspace at t = 0, and the two evaluations and the check, in ns a lane;
+2. one group of 32 copies of the preset run for the 1 s study (10,000 steps) by copies of the
+   generated module with parts taken out (the estimator at the inner stages, the inner
+   evaluations, both evaluations, the time table's refill), in ns a lane-step, interleaved: what
+   the full run minus a copy gives is what that part costs inside the loop. The copies compute
+   other numbers (a part taken out leaves its signals as they were); only their time is read.
+
+The copies are compiled here without numba's cache (about 35 s each). Timings of small loops
+alone are optimistic (their data stays in the first-level cache); the differences of part 2 are
+the figures to read, to about 15 ns a lane-step on this shared machine.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from _common import header
+
+import memsgyro_ctrl as mg
+from memsgyro_ctrl.batch import _metric_signals, pack_batch
+from memsgyro_ctrl.compiler import lane_module, scalar_lane_blocks
+from memsgyro_ctrl.simulate import structure_diagram
+
+R = 2000
+STEPS = 10_000
+
+
+def _timers(lm, names):
+    """numba loops calling each lane function R times (compiled against the module's globals)."""
+    src = ["import numba", "", "@numba.njit", "def fill(P, TB, TS, TU):",
+           "    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)"]
+    for n in names:
+        call = {"evaluate_inner": f"{n}(0.0, Wp, Pp, TBp, 1, uext, True)",
+                "ok": "ok(Wp, 1e9, lo, hi, OK)"}.get(n, f"{n}(0.0, Wp, Pp, TBp, 1, uext)")
+        src += ["", "@numba.njit", f"def t_{n}(W, P, TB, uext, OK, lo, hi, R):",
+                "    Wp, Pp, TBp = data_pointer(W), data_pointer(P), data_pointer(TB)",
+                "    for r in range(R):", f"        {call}"]
+    g = dict(vars(lm))
+    exec("\n".join(src), g)  # noqa: S102 (the benchmark's own generated text)
+    return g
+
+
+def _copy(src: str, name: str, d: str):
+    """A copy of the generated module without numba's cache, imported under its own name."""
+    path = os.path.join(d, f"bench_lanes_{name}.py")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(src.replace("cache=True", "cache=False"))
+    spec = importlib.util.spec_from_file_location(f"bench_lanes_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _empty(src: str, fn: str) -> str:
+    """``fn``'s body replaced by ``pass``."""
+    return re.sub(rf"(def {fn}\(.*?\):\n)(.*?)\n\n\n", lambda m: m.group(1) + "    pass\n\n\n", src, count=1,
+                  flags=re.DOTALL)
+
+
+def _without_call(src: str, fn: str, call: str) -> str:
+    """``fn`` without its call of ``call``."""
+    i = src.index(f"def {fn}(")
+    j = src.index("\n\n\n", i)
+    body = src[i:j].replace(f"    {call}(t, Wp, Pp, TBp, ti, uext)\n", "    pass\n")
+    return src[:i] + body + src[j:]
+
+
+def main() -> int:
+    header("the lane-wise engine's parts, the paper's loop, 32 lanes, one thread")
+    cfg = mg.presets.paper()
+    cd = structure_diagram(cfg)
+    lm = lane_module(cd)
+    L = lm.LANES
+    P1, X01, _ = pack_batch(cd, [cfg])
+    W = np.zeros((lm.NWROWS, L))
+    P = np.zeros((2 * lm.NP1, L))
+    P[:lm.NP1] = P1[0][:, None]
+    P[lm.NP1:] = np.ascontiguousarray(P[:lm.NP1].T).reshape(lm.NP1, L)
+    TB = np.zeros((2 * lm.CH + 1, lm.NT1, L))
+    TS = np.zeros((2 * lm.CH + 1, lm.NT1))
+    TU = TS.copy()
+    for j in range(lm.NX):
+        W[lm.R_X + j] = W[lm.R_XS + j] = X01[0, j]
+    uext = np.zeros(max(cd.ninputs, 1))
+    OK = np.ones(L)
+    lo, hi = np.full((3, L), -1e9), np.full((3, L), 1e9)
+    names = sorted((n for n in dir(lm) if re.fullmatch(r"lanes_\d+", n)), key=lambda s: int(s[6:]))
+    names += ["evaluate_first", "evaluate_inner", "ok"]
+    g = _timers(lm, names)
+    g["fill"](P, TB, TS, TU)
+    g["t_evaluate_first"](W, P, TB, uext, OK, lo, hi, 1)
+    with open(lm.__file__, encoding="utf-8") as fh:
+        text = fh.read()
+    print(f"\n-- each lane function alone ({R} calls, best of 7), ns a lane")
+    for n in names:
+        f = g[f"t_{n}"]
+        f(W, P, TB, uext, OK, lo, hi, 1)
+        best = min(_timed(f, W, P, TB, uext, OK, lo, hi, R) for _ in range(7))
+        m = re.search(rf"    # ([^\n]*)\n    {n}\(", text)
+        print(f"   {n:16s} {best / R / L * 1e9:7.2f}   {m.group(1) if m else ''}")
+
+    print(f"\n-- parts taken out of a copy of the module (one group of {L}, {STEPS} steps, best of 5), ns a lane-step")
+    src = cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd))
+    est = _call_of(text, "est")
+    variants = {"full": src,
+                "the estimator at the inner stages": _without_call(src, "evaluate_inner", est),
+                "the inner evaluations": _empty(src, "evaluate_inner"),
+                "both evaluations": _empty(_empty(src, "evaluate_inner"), "evaluate_first"),
+                "the time table's refill": src.replace("        if NT > 0 and k % CH == 0:\n",
+                                                       "        if NT > 0 and k == 0:\n")}
+    Pb, X0, (idx, lo_b, hi_b, on) = pack_batch(cd, [cfg] * L)
+    trans, acc, peak = _metric_signals(cd)
+    out = np.zeros((L, 6 + trans.size + 2 * acc.size + idx.size + peak.size))
+    with tempfile.TemporaryDirectory() as d:
+        mods = {k: _copy(s, f"v{i}", d) for i, (k, s) in enumerate(variants.items())}
+        for sampled in (True, False):
+            for m in mods.values():
+                m.run_lanes_metrics(X0, Pb, uext, 0.0, 1e-4, 10, 0.5, 1e300, sampled, idx, lo_b - np.inf,
+                                    hi_b + np.inf, on, trans, acc, peak, out)
+            best = dict.fromkeys(mods, np.inf)
+            for _ in range(5):
+                for k, m in mods.items():
+                    t0 = time.perf_counter()
+                    m.run_lanes_metrics(X0, Pb, uext, 0.0, 1e-4, STEPS, 0.5, 1e300, sampled, idx, lo_b - np.inf,
+                                        hi_b + np.inf, on, trans, acc, peak, out)
+                    best[k] = min(best[k], time.perf_counter() - t0)
+            mode = "sampled" if sampled else "continuous"
+            full = best["full"] / L / STEPS * 1e9
+            print(f"   {mode}: the full loop {full:6.1f}")
+            for k in list(mods)[1:]:
+                v = best[k] / L / STEPS * 1e9
+                print(f"      without {k:36s} {v:6.1f}   (that part: {full - v:6.1f})")
+    return 0
+
+
+def _timed(f, *args) -> float:
+    t0 = time.perf_counter()
+    f(*args)
+    return time.perf_counter() - t0
+
+
+def _call_of(text: str, block: str) -> str:
+    """The lane function that evaluate_inner calls for ``block``'s output."""
+    m = re.search(rf"def evaluate_inner\(.*?# {block} \([^\n]*\n    (lanes_\d+)\(", text, flags=re.DOTALL)
+    return m.group(1)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
