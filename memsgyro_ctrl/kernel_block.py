@@ -131,8 +131,10 @@ class ConfigRecord(ParamRecord):
         self._last = (None, None)
         from .params import FLAT_NAMES
 
-        #: the configuration's groups (frozen records) the names live in
-        self._groups = tuple(sorted({FLAT_NAMES[n][0] for n in self.names if n in FLAT_NAMES}))
+        #: the configuration's groups (frozen records) the names live in; None when a name is not a
+        #: flat name of Config (no memo of pack_config then: every configuration is packed)
+        self._groups = (tuple(sorted({FLAT_NAMES[n][0] for n in self.names}))
+                        if all(n in FLAT_NAMES for n in self.names) else None)
         self._last_cfg = (None, None, None)
 
     def defaults(self) -> dict:
@@ -159,11 +161,13 @@ class ConfigRecord(ParamRecord):
     def pack_config(self, cfg) -> np.ndarray:
         """``p`` of another configuration (the same structure): what a batch of scenarios packs.
 
-        A packer reads only the block's ``names`` of ``cfg`` (``tests/test_kernel_block.py`` holds
+        A packer reads only the block's ``names`` of ``cfg`` (``tests/test_blocks.py`` holds
         every toolbox block to it), so a configuration whose values of them equal the last one's
         gets the last ``p`` again without packing: a Monte Carlo run that varies the plant packs the
         quantizer's table and the estimator's grid once, not once a scenario.
         """
+        if self._groups is None:
+            return self.packer(cfg)
         groups = tuple(getattr(cfg, g, None) for g in self._groups)
         last_groups, last_key, last_p = self._last_cfg
         if last_groups is not None and all(a is b for a, b in zip(groups, last_groups)):

@@ -330,7 +330,7 @@ class _Plan:
     def _lane_fill_time(self) -> list[str]:
         """The body of the lane-wise ``fill_time``: each block of time alone for lane 0 into the
         table ``TS`` and copied into every lane of ``TB`` (row by row, the lanes innermost: a copy
-        lane by lane, strided by the lanes, cost 31 ns a lane-step of the paper's loop), then, for
+        lane by lane, strided by the lanes, cost 33 ns a lane-step of the paper's loop, timed alone), then, for
         each lane with other parameters of the block than lane 0's, its own table, computed into
         ``TU`` and copied into its lane."""
         F = []

@@ -118,7 +118,8 @@ class LaneCode:
 
 
 #: The arrays of the workspace W, in their order: the state and its initial value, the RK4 stages
-#: (the derivative every evaluation writes, K2, and the two sums of advance) and the stage state, the signals and inputs, the held signals, the sampled memory.
+#: (K2, the derivative every evaluation writes, and advance's two sums K3, K4), the stage state,
+#: the signals and inputs, the held signals, the sampled memory.
 _ROWS = ("X", "X0", "K2", "K3", "K4", "XS", "Y", "U", "HBUF", "XM")
 
 
