@@ -13,8 +13,8 @@ per instruction. Three things make those loops vectorise (the toolbox's lane-wis
   replaced by those two (``vmath.lanewise``) and inlined into the lane loops, so the kernels are
   the toolbox's, equation by equation;
 - the grid sum of the basis (11) in the toolbox's form with a fixed number of terms and no branch
-  (``kernels.estimators.grid_gauss_sum_lanes``): from the nearest node both ways, the terms past
-  the grid's ends masked to zero.
+  (``kernels.estimators.grid_gauss_sum_lanes``): one walk from the end node nearer the peak to the
+  other end, the terms past the grid's end masked to zero.
 
 The quantizer's table search (a loop of varying length) stays a scalar loop over the lanes, once
 per step in the sampled mode and at every stage in the continuous one.
@@ -190,6 +190,7 @@ def lanes_inputs(cfgs):
             shared = key
         elif key != shared:
             raise ValueError("the lanes must share the centres, the quantizer and the functions of time")
-    if int(grid[0]) > GRID_MAX:
-        raise ValueError(f"the lanes' grid sum takes at most {GRID_MAX} nodes")
+    if not _est.grid_lanes_ok(int(grid[0]), grid[4]):
+        raise ValueError(f"the lanes' grid sum takes at most {GRID_MAX} nodes, of Gaussians that overlap "
+                         "(kernels.estimators.grid_lanes_ok)")
     return np.ascontiguousarray(np.stack(cols, axis=1)), grid, tabs

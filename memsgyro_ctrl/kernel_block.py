@@ -279,11 +279,14 @@ def _is_kernel(fn) -> bool:
 
 
 def kernel_identity(fn) -> str:
-    """A digest of a kernel's code (its source and those of the compiled functions it calls).
+    """A digest of a kernel's code (its source and those of the compiled functions it calls, and
+    the lane form of each, :func:`~memsgyro_ctrl.kernels.vmath.lane_form`).
 
-    Part of the compiled diagram's cache key: editing a kernel recompiles, changing a parameter
-    never does.
+    Part of the compiled diagram's cache key: editing a kernel or its lane form recompiles,
+    changing a parameter never does.
     """
+    from .kernels.vmath import _LANE_FORMS
+
     seen = set()
     h = hashlib.sha256()
 
@@ -308,6 +311,9 @@ def kernel_identity(fn) -> str:
                 visit(obj)
             elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
                 h.update(f"{name}={obj!r}".encode())
+        form = _LANE_FORMS.get(py)
+        if form is not None:
+            visit(form)
 
     visit(fn)
     return h.hexdigest()[:20]

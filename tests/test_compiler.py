@@ -1,7 +1,9 @@
 """The diagram compiler: user blocks, ordering, algebraic loops, parameters, both worlds agreeing."""
 
+import hashlib
 import itertools
 import math
+import os
 
 import control as ct
 import numba
@@ -201,6 +203,28 @@ def test_a_parameter_change_never_recompiles(paper):
     assert a.key == b.key and a.module is b.module
     c = mg.compile(mg.build_closed_loop(paper.replace(n_nodes=7)))
     assert c.key != a.key  # the estimator's state and parameter sizes are structure
+
+
+def test_a_kernels_lane_form_and_vmath_are_part_of_the_cache_key(paper, monkeypatch):
+    # numba's cache knows only the generated file: whatever is compiled into it without appearing in
+    # its text (a kernel, the lane form that stands in for it, vmath's exp) must change the file's name
+    import memsgyro_ctrl.compiler as comp
+    from memsgyro_ctrl.blocks.estimators import _hsq, mlp_out
+    from memsgyro_ctrl.kernel_block import kernel_identity
+    from memsgyro_ctrl.kernels import vmath
+    from memsgyro_ctrl.kernels.estimators import grid_gauss_sum
+
+    before = kernel_identity(mlp_out)
+    monkeypatch.setitem(vmath._LANE_FORMS, _hsq.py_func, grid_gauss_sum)  # another lane form of _hsq
+    assert kernel_identity(mlp_out) != before
+    monkeypatch.undo()
+    assert kernel_identity(mlp_out) == before
+
+    cd = mg.compile(mg.build_closed_loop(paper))
+    lm = comp.lane_module(cd)
+    assert os.path.basename(lm.__file__) == f"lanes_{cd.key}_{comp._vmath_digest()}.py"
+    with open(vmath.__file__, "rb") as fh:
+        assert comp._vmath_digest() == hashlib.sha256(fh.read()).hexdigest()[:8]
 
 
 def test_generated_module_is_regenerated_identically(paper):

@@ -90,11 +90,13 @@ def test_a_lane_that_leaves_the_funnel_is_reported_as_the_scalar_engine_reports_
 def test_scenarios_outside_the_lane_forms_run_in_the_scalar_engine(paper):
     c = np.linspace(-2.0, 2.0, 10)
     off_grid = paper.replace(centers=np.column_stack([c, c[::-1]]))  # not the even diagonal grid
-    cfgs = [paper, off_grid, paper.replace(level_ratio=0.8)]
+    narrow = paper.replace(width=0.2)  # Gaussians too narrow for the lane form's single walk
+    cfgs = [paper, off_grid, paper.replace(level_ratio=0.8), narrow]
     out = mg.simulate_batch(cfgs, T=0.01, dt=DT, record="metrics", t_from=0.005, lanes=True)
     assert out.info["lanes"] == 2
     ref = mg.simulate_batch(cfgs, T=0.01, dt=DT, record="metrics", t_from=0.005)
     assert out.metrics.iloc[1].equals(ref.metrics.iloc[1])  # the scalar engine's own numbers
+    assert out.metrics.iloc[3].equals(ref.metrics.iloc[3])
     _compare(out.metrics.iloc[0], ref.metrics.iloc[0])
 
 

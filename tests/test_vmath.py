@@ -96,7 +96,7 @@ def test_the_fixed_width_grid_sum_is_the_direct_sum(xp, xv, n, width, c0, d):
     c = c0 + d * np.arange(n)
     direct = float(np.sum(np.exp(-kappa * ((xp - c) ** 2 + (xv - c) ** 2))))
     got = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)  # compiled: q / 0 is inf there, unused
-    assert got == pytest.approx(direct, rel=1e-12, abs=1e-300)
+    assert got == pytest.approx(direct, rel=1e-12, abs=1e-290)  # abs: a subnormal first term
 
 
 def test_lanewise_kernels_are_the_toolbox_kernels_with_another_exp_and_log():
@@ -117,14 +117,38 @@ def test_the_lane_form_is_the_scalar_grid_sum(paper):
     from memsgyro_ctrl.kernels.estimators import grid_gauss_sum
 
     rng = np.random.default_rng(5)
-    for _ in range(2000):
+    checked = refused = 0
+    for _ in range(3000):
         xp, xv = rng.uniform(-5, 5, 2)
         n = int(rng.integers(2, GRID_LANES + 1))
-        kappa, d, c0 = rng.uniform(0.2, 20), rng.uniform(0.05, 1.0), rng.uniform(-2, 0)
+        kappa, d, c0 = math.exp(rng.uniform(math.log(0.2), math.log(20))), rng.uniform(0.05, 1.0), rng.uniform(-2, 0)
         q = math.exp(-4.0 * kappa * d * d)
+        if not grid_lanes_ok(n, q):
+            refused += 1
+            continue
+        checked += 1
         a = grid_gauss_sum(xp, xv, n, c0, d, kappa, q)
         b = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)
-        assert b == pytest.approx(a, rel=1e-13, abs=1e-300)
+        assert b == pytest.approx(a, rel=1e-13, abs=1e-290)
+    assert checked > 1500 and refused > 100  # both sides of grid_lanes_ok drawn
+
+
+def test_grid_lanes_ok_asks_the_walks_first_term_to_stay_within_1e30_of_the_peak():
+    for n in range(2, GRID_LANES + 1):
+        s = n // 2
+        q_min = 1e-30 ** (2.0 / (s * s + s))  # q^((s^2 + s) / 2) = 1e-30
+        assert grid_lanes_ok(n, q_min * (1 + 1e-12)) and grid_lanes_ok(n, 1.0)
+        assert not grid_lanes_ok(n, q_min * (1 - 1e-12))
+    assert grid_lanes_ok(10, 0.0101) and not grid_lanes_ok(10, 0.0099)  # the paper's 10 nodes: q >= 0.01
+    assert not grid_lanes_ok(GRID_LANES + 1, 1.0) and not grid_lanes_ok(4, 0.0) and not grid_lanes_ok(4, math.nan)
+    # at the bound, the peak at the node farthest from the walk's start: still the direct sum
+    n, c0, d = 10, -1.0, 0.2
+    q = 1e-30 ** (2.0 / 30) * (1 + 1e-12)
+    kappa = -math.log(q) / (4.0 * d * d)
+    for m in (c0 + 4.5 * d, c0 + 5 * d, c0 + 4 * d, c0 + 4.4 * d):
+        c = c0 + d * np.arange(n)
+        direct = float(np.sum(np.exp(-2.0 * kappa * (m - c) ** 2)))
+        assert grid_gauss_sum_lanes(m, m, float(n), c0, d, kappa, q) == pytest.approx(direct, rel=1e-13)
 
 
 def test_a_block_kernel_lanewise_unrolls_its_axis_loop_and_gives_the_same_outputs(paper):
@@ -135,6 +159,7 @@ def test_a_block_kernel_lanewise_unrolls_its_axis_loop_and_gives_the_same_output
     assert hsq_lanes_ok(p)
     assert not hsq_lanes_ok(pack(paper.replace(n_nodes=GRID_LANES + 1)))
     assert not hsq_lanes_ok(pack(paper.replace(width=1e-3)))  # q = exp(-4 kappa d^2) underflows
+    assert not hsq_lanes_ok(pack(paper.replace(width=0.2)))  # q < 0.01: the walk's first term below 1e-30
     fn = vmath._unrolled(mlp_out.py_func, dict(mlp_out.py_func.__globals__))
     assert fn is not None and fn.__code__.co_code != mlp_out.py_func.__code__.co_code
     lw = lanewise(mlp_out)

@@ -30,6 +30,7 @@ generated and compiled the first time a batch asks for it (``simulate_batch(...,
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -875,9 +876,22 @@ def lane_module(cd: CompiledDiagram):
                     if k is not None:
                         kernels[(bi, f"{role}:lanes")] = lanewise(k)
             _registry.add(cd.key, kernels)
-            mod = _load(cd.key, cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd)), prefix="lanes")
+            # the file's name also carries vmath's digest: its exp, log and transform of the kernels
+            # are compiled into the module without appearing in its text (numba's cache would keep
+            # the machine code of an older vmath)
+            mod = _load(f"{cd.key}_{_vmath_digest()}", cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd)),
+                        prefix="lanes")
             _LANE_MODULES[cd.key] = mod
         return mod
+
+
+@functools.cache
+def _vmath_digest() -> str:
+    """A digest of :mod:`memsgyro_ctrl.kernels.vmath`'s source."""
+    from ..kernels import vmath
+
+    with open(vmath.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()[:8]
 
 
 def _load(key: str, src: str, prefix: str = "step"):

@@ -126,41 +126,47 @@ GRID_LANES = 10
 @kernel(inline=True)
 def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
     """:func:`grid_gauss_sum` with a fixed number of terms, for a loop over scenarios to vectorise:
-    from the node nearest the peak up and down ``GRID_LANES - 1`` nodes each, the terms past the
-    grid's ends masked to zero; no branch, no loop of varying length. The ratio downwards is
-    ``q / r_up`` (the two ratios at the peak multiply to ``q``), always a division: it is exact to
-    rounding wherever the lower walk is used, since there ``r_up >= q`` (the node nearest the
-    peak has ``c_js - m <= d/2``), and ``q`` is a normal number for the grids
-    :func:`grid_lanes_ok` accepts; where ``r_up`` overflows (the peak far above the grid) the
-    quotient is 0 for terms below ``1e-308`` of the first. The same terms summed in the same
-    order from the peak outwards, upper and lower walk interleaved: within a few ulp of
-    :func:`grid_gauss_sum`. Grids of ``n <= GRID_LANES`` nodes."""
+    one walk of ``GRID_LANES - 1`` steps from the end node nearer the peak to the other end, the
+    terms past the grid's end masked to zero; no branch, no division, no loop of varying length.
+
+    With ``u`` the offset of the first node from the peak (``c0 - m`` from the lower end, ``m -
+    c_top`` from the upper one, the larger of the two; the grid is symmetric, so the walk from the
+    upper end downwards is the walk from the lower end of the mirrored grid), the terms are
+    ``exp(-kappa (delta^2/2 + 2 (u + k d)^2))``, each the last times a ratio that is multiplied by
+    ``q`` at every step. The walk starts at the smaller end of the sum and grows to the peak, so it
+    holds only where the first term is far from underflow relative to the peak:
+    :func:`grid_lanes_ok` asks it to be at least ``1e-30`` of it. The sum is then within about
+    ``1e-14`` relative of :func:`grid_gauss_sum` (the rounding of up to nine products;
+    ``tests/test_vmath.py``), or within ``1e-290`` absolute where the sum is so small (below about
+    ``1e-277``) that its first term is subnormal. ``u`` is at least
+    ``-(n - 1) d / 2``, so no ratio overflows. Grids of ``n <= GRID_LANES`` nodes."""
     m = 0.5 * (x_p + x_v)
     delta = x_p - x_v
-    js = math.floor((m - c0) / d + 0.5)
-    js = js if js > 0.0 else 0.0  # noqa: FURB136 (selects, not max: also NaN gives 0, as in _grid_start)
-    js = js if js < n - 1.0 else n - 1.0  # noqa: FURB136
-    above = n - 1.0 - js  # nodes above the peak's; js of them below
-    us = c0 + js * d - m
-    s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * us * us))
-    ru = math.exp(-2.0 * kappa * (2.0 * us * d + d * d))
-    rd = q / ru
-    gu = s
-    gd = s
+    lo = c0 - m
+    hi = m - (c0 + (n - 1.0) * d)  # c_top as grid_gauss_sum's c0 + js d, so u is as accurate as its us
+    u = lo if lo > hi else hi  # a select, not max (a call that keeps the loop from vectorising)
+    s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u))
+    r = math.exp(-2.0 * kappa * (2.0 * u * d + d * d))
+    g = s
     for k in range(1, GRID_LANES):
-        gu *= ru
-        ru *= q
-        gd *= rd
-        rd *= q
-        s += (gu if k <= above else 0.0) + (gd if k <= js else 0.0)
+        g *= r
+        r *= q
+        s += g if k < n else 0.0
     return s
 
 
 def grid_lanes_ok(n, q) -> bool:
     """Whether :func:`grid_gauss_sum_lanes` holds for a grid of ``n`` nodes with ratio step ``q``
-    (plain Python): at most ``GRID_LANES`` nodes, and ``q`` far from underflow (``q >= 1e-300``,
-    i.e. ``4 kappa d^2 <= 690``: Gaussians narrower than that do not overlap their neighbours)."""
-    return bool(n <= GRID_LANES and q >= 1e-300)
+    (plain Python): at most ``GRID_LANES`` nodes, and the walk's first term at least ``1e-30`` of the
+    largest wherever the peak is. The peak is at most ``s = n // 2`` nodes from the end the walk
+    starts at (the nearer one), where the first term is at least ``q^((s^2 + s) / 2)`` of the
+    peak's: ``q^((s^2 + s) / 2) >= 1e-30``. For ``n = 10`` that is ``q >= 0.01`` (``kappa d^2 <=
+    1.15``, a width ``b >= 1.32 d``); narrower Gaussians, which hardly overlap their neighbours,
+    run in the scalar engine."""
+    if not (n <= GRID_LANES and 0.0 < q <= 1.0):
+        return False
+    s = int(n) // 2
+    return bool(0.5 * (s * s + s) * math.log(q) >= math.log(1e-30))
 
 
 @kernel
