@@ -190,7 +190,7 @@ def lanes_inputs(cfgs):
             shared = key
         elif key != shared:
             raise ValueError("the lanes must share the centres, the quantizer and the functions of time")
-    if not _est.grid_lanes_ok(int(grid[0]), grid[4]):
+    if not _est.grid_lanes_ok(int(grid[0]), grid[3], grid[2]):
         raise ValueError(f"the lanes' grid sum takes at most {GRID_MAX} nodes, of Gaussians that overlap "
                          "(kernels.estimators.grid_lanes_ok)")
     return np.ascontiguousarray(np.stack(cols, axis=1)), grid, tabs

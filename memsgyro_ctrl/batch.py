@@ -279,7 +279,8 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         engine's to rounding (its ``exp`` and ``log`` are within 1 ulp of the C library's); a
         scenario that a block's lane form does not cover (the basis on centres other than the
         even diagonal grid, more than ``GRID_LANES`` nodes, or Gaussians so narrow beside their
-        spacing that ``exp(-4 kappa d^2) < 1e-300``) runs in the scalar engine.
+        spacing that the grid sum's single walk does not hold, ``kernels.estimators.grid_walk_ok``:
+        for 10 nodes a width below 1.32 times their spacing) runs in the scalar engine.
         ``info["lanes"]`` says how many ran lane-wise.
 
     Returns

@@ -31,11 +31,13 @@ def _direct_sum(xp, xv, C, kappa):
     return float(np.sum(np.exp(-kappa * ((xp - C[:, 0]) ** 2 + (xv - C[:, 1]) ** 2))))
 
 
-@pytest.mark.parametrize("n, lo, hi, width", [(10, -1.0, 1.0, 1.5), (7, -3.0, 2.0, 0.4), (2, 0.0, 1.0, 2.0),
-                                              (25, 5.0, -5.0, 0.8)])
-def test_grid_sum_matches_the_direct_sum(n, lo, hi, width):
+@pytest.mark.parametrize("n, lo, hi, width, walk", [(10, -1.0, 1.0, 1.5, True), (7, -3.0, 2.0, 0.4, False),
+                                                    (2, 0.0, 1.0, 2.0, True), (25, 5.0, -5.0, 0.8, False),
+                                                    (16, -2.0, 2.0, 3.0, True), (10, 1.0, -1.0, 1.5, True)])
+def test_grid_sum_matches_the_direct_sum(n, lo, hi, width, walk):
     C = _grid(n, lo, hi)
     c0, d = estimators.diagonal_grid(C.ravel())
+    assert estimators.grid_walk_ok(n, 2.0 / width**2, d) == walk  # both forms of the sum are drawn
     rng = np.random.default_rng(n)
     pts = np.concatenate([rng.normal(0, 1, (300, 2)), rng.uniform(-50, 50, (300, 2)), C + 1e-3,
                           [[50.0, 50.0], [-50.0, -50.0], [50.0, -50.0], [0.0, 0.0]]])
@@ -45,9 +47,10 @@ def test_grid_sum_matches_the_direct_sum(n, lo, hi, width):
             want = _direct_sum(xp, xv, C, kappa)
             got = estimators.grid_gauss_sum(xp, xv, n, c0, d, kappa, q)
             kern = estimators.basis_sq_norm(xp, xv, C.ravel(), width) if kappa == 2.0 / width**2 else None
-            assert got == pytest.approx(want, rel=1e-12, abs=1e-300), (xp, xv, kappa)
+            # abs: the single walk's first term subnormal, where the sum is below about 1e-277
+            assert got == pytest.approx(want, rel=1e-12, abs=1e-290), (xp, xv, kappa)
             if kern is not None:
-                assert got == pytest.approx(kern, rel=1e-12, abs=1e-300)
+                assert got == pytest.approx(kern, rel=1e-12, abs=1e-290)
             assert math.isfinite(got) and got >= 0.0
 
 

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from memsgyro_ctrl.kernels.estimators import GRID_LANES, grid_lanes_ok
+from memsgyro_ctrl.kernels.estimators import GRID_LANES, grid_gauss_sum, grid_lanes_ok, grid_walk_ok
 from memsgyro_ctrl.kernels.estimators import grid_gauss_sum_lanes as _grid_lanes
 from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog
 
@@ -88,11 +88,11 @@ def test_log_of_zero_negatives_infinity_and_nan():
 
 @settings(max_examples=300, deadline=None)
 @given(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0), st.integers(2, GRID_MAX), st.floats(0.05, 3.0),
-       st.floats(-2.0, 2.0), st.floats(0.01, 1.0))
+       st.floats(-2.0, 2.0), st.one_of(st.floats(0.01, 1.0), st.floats(-1.0, -0.01)))  # d < 0: descending
 def test_the_fixed_width_grid_sum_is_the_direct_sum(xp, xv, n, width, c0, d):
     kappa = 2.0 / width ** 2
     q = math.exp(-4.0 * kappa * d * d)
-    assume(grid_lanes_ok(n, q))  # the grids the lane form is for (narrower ones: the scalar engine)
+    assume(grid_lanes_ok(n, kappa, d))  # the grids the lane form is for (narrower ones: the scalar engine)
     c = c0 + d * np.arange(n)
     direct = float(np.sum(np.exp(-kappa * ((xp - c) ** 2 + (xv - c) ** 2))))
     got = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)  # compiled: q / 0 is inf there, unused
@@ -114,41 +114,45 @@ def test_lanewise_kernels_are_the_toolbox_kernels_with_another_exp_and_log():
 
 
 def test_the_lane_form_is_the_scalar_grid_sum(paper):
-    from memsgyro_ctrl.kernels.estimators import grid_gauss_sum
-
     rng = np.random.default_rng(5)
     checked = refused = 0
     for _ in range(3000):
         xp, xv = rng.uniform(-5, 5, 2)
         n = int(rng.integers(2, GRID_LANES + 1))
         kappa, d, c0 = math.exp(rng.uniform(math.log(0.2), math.log(20))), rng.uniform(0.05, 1.0), rng.uniform(-2, 0)
+        d = -d if rng.random() < 0.2 else d  # a descending grid
         q = math.exp(-4.0 * kappa * d * d)
-        if not grid_lanes_ok(n, q):
+        if not grid_lanes_ok(n, kappa, d):
             refused += 1
             continue
         checked += 1
         a = grid_gauss_sum(xp, xv, n, c0, d, kappa, q)
         b = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)
-        assert b == pytest.approx(a, rel=1e-13, abs=1e-290)
+        assert b == pytest.approx(a, rel=1e-14, abs=1e-290)  # the same walk, vexp for exp
     assert checked > 1500 and refused > 100  # both sides of grid_lanes_ok drawn
 
 
 def test_grid_lanes_ok_asks_the_walks_first_term_to_stay_within_1e30_of_the_peak():
+    d = 0.2
     for n in range(2, GRID_LANES + 1):
         s = n // 2
-        q_min = 1e-30 ** (2.0 / (s * s + s))  # q^((s^2 + s) / 2) = 1e-30
-        assert grid_lanes_ok(n, q_min * (1 + 1e-12)) and grid_lanes_ok(n, 1.0)
-        assert not grid_lanes_ok(n, q_min * (1 - 1e-12))
-    assert grid_lanes_ok(10, 0.0101) and not grid_lanes_ok(10, 0.0099)  # the paper's 10 nodes: q >= 0.01
-    assert not grid_lanes_ok(GRID_LANES + 1, 1.0) and not grid_lanes_ok(4, 0.0) and not grid_lanes_ok(4, math.nan)
+        k_max = -math.log(1e-30) / (2.0 * d * d * (s * s + s))  # exp(-2 kappa d^2 (s^2 + s)) = 1e-30
+        assert grid_lanes_ok(n, k_max * (1 - 1e-12), d) and grid_lanes_ok(n, 1e-9, d)
+        assert not grid_lanes_ok(n, k_max * (1 + 1e-12), d)
+        assert grid_walk_ok(n, k_max * (1 - 1e-12), d) and not grid_walk_ok(n, k_max * (1 + 1e-12), d)
+    # the paper's 10 nodes: kappa d^2 <= 1.15
+    assert grid_lanes_ok(10, 1.15 / d**2, d) and not grid_lanes_ok(10, 1.16 / d**2, d)
+    assert not grid_lanes_ok(GRID_LANES + 1, 1e-3, d) and not grid_lanes_ok(4, math.nan, d)
+    assert grid_walk_ok(GRID_LANES + 5, 1e-3, d)  # the scalar engine's walk has no bound on n
     # at the bound, the peak at the node farthest from the walk's start: still the direct sum
-    n, c0, d = 10, -1.0, 0.2
-    q = 1e-30 ** (2.0 / 30) * (1 + 1e-12)
-    kappa = -math.log(q) / (4.0 * d * d)
+    n, c0 = 10, -1.0
+    kappa = -math.log(1e-30) / (2.0 * d * d * 30) * (1 - 1e-12)
+    q = math.exp(-4.0 * kappa * d * d)
     for m in (c0 + 4.5 * d, c0 + 5 * d, c0 + 4 * d, c0 + 4.4 * d):
         c = c0 + d * np.arange(n)
         direct = float(np.sum(np.exp(-2.0 * kappa * (m - c) ** 2)))
         assert grid_gauss_sum_lanes(m, m, float(n), c0, d, kappa, q) == pytest.approx(direct, rel=1e-13)
+        assert grid_gauss_sum(m, m, n, c0, d, kappa, q) == pytest.approx(direct, rel=1e-13)
 
 
 def test_a_block_kernel_lanewise_unrolls_its_axis_loop_and_gives_the_same_outputs(paper):

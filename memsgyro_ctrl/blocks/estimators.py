@@ -93,7 +93,7 @@ def hsq_lanes_ok(p) -> bool:
     """Whether :func:`_hsq_lanes` holds for this ``p``: the centres are the even diagonal grid that
     :func:`~memsgyro_ctrl.kernels.estimators.grid_lanes_ok` accepts (at most ``GRID_LANES`` nodes;
     other centres run in the scalar engine)."""
-    return bool(p[_GRID] != 0.0 and grid_lanes_ok(p[_N], p[_GRID + 4]))
+    return bool(p[_GRID] != 0.0 and grid_lanes_ok(p[_N], p[_GRID + 6], p[_GRID + 2]))
 
 
 @kernel

@@ -96,10 +96,54 @@ def _grid_down(r_up, q, kappa, us, d):
     return math.exp(-2.0 * kappa * (-2.0 * us * d + d * d))
 
 
+#: ``-ln(1e-30)``: the single walk of the grid sum starts at a term no smaller than ``1e-30`` of
+#: the largest (:func:`grid_walk_ok`).
+WALK_RANGE = 69.07755278982137
+
+
+@kernel
+def grid_walk_ok(n, kappa, d):
+    """Whether the grid sum may take its single walk (:func:`grid_gauss_sum`): the walk's first term,
+    at the end node nearer the peak, is at least ``1e-30`` of the largest wherever the peak is.
+
+    The peak is at most ``s = n // 2`` nodes from the nearer end, where the first term is at least
+    ``exp(-2 kappa d^2 (s^2 + s))`` of the peak's: the walk holds where ``2 kappa d^2 (s^2 + s) <=
+    -ln(1e-30)``. For the toolbox's 10 nodes, ``kappa d^2 <= 1.15``: with ``kappa = 2/b^2``, a width
+    ``b >= 1.32 d``. Narrower Gaussians, which hardly overlap their neighbours, take the two walks
+    from the peak. Also a plain Python function of its arguments (``n`` an integer)."""
+    s = n // 2
+    return 2.0 * kappa * d * d * (s * s + s) <= WALK_RANGE
+
+
 @kernel
 def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     """``sum_j exp(-kappa ||x - c_j||^2)`` over the grid ``c_j = (c0 + j d, c0 + j d)``, j < n,
-    with ``q = grid_ratio_step(kappa, d)``. With ``kappa = 2/b^2`` it is ``||h||^2`` of (11)."""
+    with ``q = grid_ratio_step(kappa, d)``. With ``kappa = 2/b^2`` it is ``||h||^2`` of (11).
+
+    Each term is the last times a ratio that is itself multiplied by ``q`` at every node. Where
+    :func:`grid_walk_ok` holds (the paper's grid and any whose Gaussians overlap), one walk of
+    ``n - 1`` steps from the end node nearer the peak to the other end: with ``u`` the offset of that
+    node from the peak (``c0 - m`` or ``m - c_top``, whichever has the larger ``u d``; the grid is
+    symmetric, so the walk from the far end back is the walk from node 0 of the mirrored grid), the terms are
+    ``exp(-kappa (delta^2/2 + 2 (u + k d)^2))``, two ``exp`` and no division, within about
+    ``1e-14`` relative of the direct sum, or ``1e-290`` absolute where the sum is below about
+    ``1e-277`` and the first term is subnormal; ``u d >= -(n - 1) d^2 / 2``, so no ratio overflows.
+    Otherwise two walks from the node nearest the peak, up and down (the terms decrease both
+    ways, so none is lost to underflow)."""
+    if grid_walk_ok(n, kappa, d):
+        m = 0.5 * (x_p + x_v)
+        delta = x_p - x_v
+        lo = c0 - m
+        hi = m - (c0 + (n - 1.0) * d)  # c_top as c0 + js d below: u as accurate as us
+        u = lo if lo * d > hi * d else hi  # the nearer end (d < 0: a descending grid)
+        s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u))
+        r = math.exp(-2.0 * kappa * (2.0 * u * d + d * d))
+        g = s
+        for _ in range(1, n):
+            g *= r
+            r *= q
+            s += g
+        return s
     js, base, r_up, us = _grid_start(x_p, x_v, n, c0, d, kappa)
     s = base
     g = base
@@ -118,33 +162,23 @@ def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     return s
 
 
-#: The lane form's walks (:func:`grid_gauss_sum_lanes`) are this long each way at most: grids of up
-#: to GRID_LANES nodes.
+#: The lane form's walk (:func:`grid_gauss_sum_lanes`) is this long at most: grids of up to
+#: GRID_LANES nodes.
 GRID_LANES = 10
 
 
 @kernel(inline=True)
 def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
-    """:func:`grid_gauss_sum` with a fixed number of terms, for a loop over scenarios to vectorise:
-    one walk of ``GRID_LANES - 1`` steps from the end node nearer the peak to the other end, the
-    terms past the grid's end masked to zero; no branch, no division, no loop of varying length.
-
-    With ``u`` the offset of the first node from the peak (``c0 - m`` from the lower end, ``m -
-    c_top`` from the upper one, the larger of the two; the grid is symmetric, so the walk from the
-    upper end downwards is the walk from the lower end of the mirrored grid), the terms are
-    ``exp(-kappa (delta^2/2 + 2 (u + k d)^2))``, each the last times a ratio that is multiplied by
-    ``q`` at every step. The walk starts at the smaller end of the sum and grows to the peak, so it
-    holds only where the first term is far from underflow relative to the peak:
-    :func:`grid_lanes_ok` asks it to be at least ``1e-30`` of it. The sum is then within about
-    ``1e-14`` relative of :func:`grid_gauss_sum` (the rounding of up to nine products;
-    ``tests/test_vmath.py``), or within ``1e-290`` absolute where the sum is so small (below about
-    ``1e-277``) that its first term is subnormal. ``u`` is at least
-    ``-(n - 1) d / 2``, so no ratio overflows. Grids of ``n <= GRID_LANES`` nodes."""
+    """:func:`grid_gauss_sum`'s single walk with a fixed number of steps, for a loop over scenarios
+    to vectorise: ``GRID_LANES - 1`` steps, the terms past the grid's end masked to zero; no
+    branch, no division, no loop of varying length. The same terms in the same order as the single
+    walk (``n`` is the node count as a float: an int conversion keeps LLVM from vectorising). For
+    the grids :func:`grid_lanes_ok` accepts."""
     m = 0.5 * (x_p + x_v)
     delta = x_p - x_v
     lo = c0 - m
-    hi = m - (c0 + (n - 1.0) * d)  # c_top as grid_gauss_sum's c0 + js d, so u is as accurate as its us
-    u = lo if lo > hi else hi  # a select, not max (a call that keeps the loop from vectorising)
+    hi = m - (c0 + (n - 1.0) * d)
+    u = lo if lo * d > hi * d else hi  # a select, not max (a call that keeps the loop from vectorising)
     s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u))
     r = math.exp(-2.0 * kappa * (2.0 * u * d + d * d))
     g = s
@@ -155,18 +189,11 @@ def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
     return s
 
 
-def grid_lanes_ok(n, q) -> bool:
-    """Whether :func:`grid_gauss_sum_lanes` holds for a grid of ``n`` nodes with ratio step ``q``
-    (plain Python): at most ``GRID_LANES`` nodes, and the walk's first term at least ``1e-30`` of the
-    largest wherever the peak is. The peak is at most ``s = n // 2`` nodes from the end the walk
-    starts at (the nearer one), where the first term is at least ``q^((s^2 + s) / 2)`` of the
-    peak's: ``q^((s^2 + s) / 2) >= 1e-30``. For ``n = 10`` that is ``q >= 0.01`` (``kappa d^2 <=
-    1.15``, a width ``b >= 1.32 d``); narrower Gaussians, which hardly overlap their neighbours,
-    run in the scalar engine."""
-    if not (n <= GRID_LANES and 0.0 < q <= 1.0):
-        return False
-    s = int(n) // 2
-    return bool(0.5 * (s * s + s) * math.log(q) >= math.log(1e-30))
+def grid_lanes_ok(n, kappa, d) -> bool:
+    """Whether :func:`grid_gauss_sum_lanes` holds for a grid of ``n`` nodes (plain Python): at most
+    ``GRID_LANES`` nodes, and the single walk's condition :func:`grid_walk_ok`. Other grids run in
+    the scalar engine."""
+    return bool(n <= GRID_LANES and grid_walk_ok.py_func(int(n), kappa, d))
 
 
 @kernel
