@@ -101,6 +101,12 @@ BAD = [
     ({"Omega_z": "x"}, "PlantParams.Omega_z"),
     ({"x_p0": (5.0, 0.0)}, "PlantParams.x_p0"),
     ({"tua": 0.1}, "Config.replace"),
+    # non-finite and negative values inside pairs and matrices of Python floats
+    ({"K": ((1.0, 2.0), (2.0, float("inf")))}, "PlantParams.K"),
+    ({"D": ((0.01, 0.0), (0.0, float("nan")))}, "PlantParams.D"),
+    ({"dist_cos_amp": (1.0, float("nan"))}, "DisturbanceParams.cos_amp"),
+    ({"Omega_z": float("-inf")}, "PlantParams.Omega_z"),
+    ({"tau": (0.01, -0.02)}, "DSCParams.tau"),
 ]
 
 
