@@ -116,6 +116,20 @@ def grid_walk_ok(n, kappa, d):
 
 
 @kernel
+def _walk_start(x_p, x_v, n, c0, d, kappa):
+    """The single walk's first term and first ratio (:func:`grid_gauss_sum`, and its lane form):
+    from the end node nearer the peak, the one whose offset ``u`` from the peak has the larger
+    ``u d`` (``d < 0``: a descending grid)."""
+    m = 0.5 * (x_p + x_v)
+    delta = x_p - x_v
+    lo = c0 - m
+    hi = m - (c0 + (n - 1.0) * d)  # c_top as _grid_start's c0 + js d: u as accurate as its us
+    u = lo if lo * d > hi * d else hi  # a select, not max (a call that keeps a loop over lanes from vectorising)
+    return (math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u)),
+            math.exp(-2.0 * kappa * (2.0 * u * d + d * d)))
+
+
+@kernel
 def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     """``sum_j exp(-kappa ||x - c_j||^2)`` over the grid ``c_j = (c0 + j d, c0 + j d)``, j < n,
     with ``q = grid_ratio_step(kappa, d)``. With ``kappa = 2/b^2`` it is ``||h||^2`` of (11).
@@ -131,13 +145,7 @@ def grid_gauss_sum(x_p, x_v, n, c0, d, kappa, q):
     Otherwise two walks from the node nearest the peak, up and down (the terms decrease both
     ways, so none is lost to underflow)."""
     if grid_walk_ok(n, kappa, d):
-        m = 0.5 * (x_p + x_v)
-        delta = x_p - x_v
-        lo = c0 - m
-        hi = m - (c0 + (n - 1.0) * d)  # c_top as c0 + js d below: u as accurate as us
-        u = lo if lo * d > hi * d else hi  # the nearer end (d < 0: a descending grid)
-        s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u))
-        r = math.exp(-2.0 * kappa * (2.0 * u * d + d * d))
+        s, r = _walk_start(x_p, x_v, n, c0, d, kappa)
         g = s
         for _ in range(1, n):
             g *= r
@@ -174,13 +182,7 @@ def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
     branch, no division, no loop of varying length. The same terms in the same order as the single
     walk (``n`` is the node count as a float: an int conversion keeps LLVM from vectorising). For
     the grids :func:`grid_lanes_ok` accepts."""
-    m = 0.5 * (x_p + x_v)
-    delta = x_p - x_v
-    lo = c0 - m
-    hi = m - (c0 + (n - 1.0) * d)
-    u = lo if lo * d > hi * d else hi  # a select, not max (a call that keeps the loop from vectorising)
-    s = math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u))
-    r = math.exp(-2.0 * kappa * (2.0 * u * d + d * d))
+    s, r = _walk_start(x_p, x_v, n, c0, d, kappa)
     g = s
     for k in range(1, GRID_LANES):
         g *= r
