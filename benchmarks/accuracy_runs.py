@@ -47,7 +47,16 @@ def save(out: str, lanes: bool) -> int:
 
 def compare(a: str, b: str) -> int:
     for mode in MODES:
-        x, y = (pd.read_csv(os.path.join(d, f"{mode}.csv")) for d in (a, b))
+        paths = [os.path.join(d, f"{mode}.csv") for d in (a, b)]
+        missing = [p for p in paths if not os.path.isfile(p)]
+        if missing:
+            print(f"error: {missing[0]} is missing (make it with: save DIR)", file=sys.stderr)
+            return 2
+        x, y = (pd.read_csv(p) for p in paths)
+        if len(x) != len(y):
+            print(f"error: {paths[0]} has {len(x)} runs, {paths[1]} {len(y)}: not saves of the same study",
+                  file=sys.stderr)
+            return 2
         print(f"{mode}: {len(x)} runs; the same status in every run: {bool((x.status == y.status).all())} "
               f"({ {k: int(v) for k, v in x.status.value_counts().items()} })")
         tr = np.zeros(len(x), dtype=bool)
@@ -58,8 +67,13 @@ def compare(a: str, b: str) -> int:
             for i in range(2):
                 c = f"{f}[{i}]"
                 u, v = x[c].to_numpy(), y[c].to_numpy()
-                rel = np.abs(u - v) / np.abs(u)
-                print(f"   {c:18s} largest relative difference {np.nanmax(rel):.2e}")
+                both = np.isfinite(u) & np.isfinite(v)
+                apart = int(np.sum(np.isfinite(u) != np.isfinite(v)))  # a figure in one save, NaN in the other
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    rel = np.where(u[both] == v[both], 0.0, np.abs(u[both] - v[both]) / np.abs(u[both]))
+                top = f"{rel.max():.2e}" if rel.size else "none (no finite values)"
+                print(f"   {c:18s} largest relative difference {top}"
+                      + (f"; finite in one save only in {apart} runs" if apart else ""))
     return 0
 
 
