@@ -34,7 +34,7 @@ from _common import header
 
 import memsgyro_ctrl as mg
 from memsgyro_ctrl.batch import _metric_signals, pack_batch
-from memsgyro_ctrl.compiler import lane_module, scalar_lane_blocks
+from memsgyro_ctrl.compiler import compile_interleaved, lane_module, lane_source
 from memsgyro_ctrl.simulate import structure_diagram
 
 R = 2000
@@ -43,13 +43,15 @@ STEPS = 10_000
 
 def _timers(lm, names):
     """numba loops calling each lane function R times (compiled against the module's globals)."""
-    src = ["import numba", "", "@numba.njit", "def fill(P, TB, TS, TU):",
+    src = ["import numba", "import numpy as np", "", "@numba.njit", "def fill(P, TB, TS, TU):",
            "    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)"]
     for n in names:
-        call = {"evaluate_inner": f"{n}(0.0, Wp, Pp, TBp, 1, uext, True)",
-                "ok": "ok(Wp, 1e9, lo, hi, OK)"}.get(n, f"{n}(0.0, Wp, Pp, TBp, 1, uext)")
+        call = {"evaluate_inner": f"{n}(0.0, Wp, Pp, TBp, ti, uext, True)",
+                "ok": "ok(Wp, 1e9, lo, hi, OK)"}.get(n, f"{n}(0.0, Wp, Pp, TBp, ti, uext)")
+        # ti an int64 as in the module's own loops (a literal 1 would compile a second version of each
+        # lane function, without the interleaving compile_interleaved gave some of them)
         src += ["", "@numba.njit", f"def t_{n}(W, P, TB, uext, OK, lo, hi, R):",
-                "    Wp, Pp, TBp = data_pointer(W), data_pointer(P), data_pointer(TB)",
+                "    Wp, Pp, TBp = data_pointer(W), data_pointer(P), data_pointer(TB)", "    ti = np.int64(1)",
                 "    for r in range(R):", f"        {call}"]
     g = dict(vars(lm))
     exec("\n".join(src), g)  # noqa: S102 (the benchmark's own generated text)
@@ -64,6 +66,7 @@ def _copy(src: str, name: str, d: str):
     spec = importlib.util.spec_from_file_location(f"bench_lanes_{name}", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    compile_interleaved(mod)
     return mod
 
 
@@ -116,7 +119,7 @@ def main() -> int:
         print(f"   {n:16s} {best / R / L * 1e9:7.2f}   {m.group(1) if m else ''}")
 
     print(f"\n-- parts taken out of a copy of the module (one group of {L}, {STEPS} steps, best of 5), ns a lane-step")
-    src = cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd))
+    src = lane_source(cd)
     est = _call_of(text, "est")
     variants = {"full": src,
                 "the estimator at the inner stages": _without_call(src, "evaluate_inner", est),

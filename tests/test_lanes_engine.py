@@ -160,3 +160,82 @@ def test_a_diverged_lane_is_reported_as_simulate_reports_it(paper, bound):
     assert row["t_violation"] == pytest.approx(res.violation["t"], abs=1e-12)
     assert row["violation_where"] == res.violation["where"]
     np.testing.assert_array_equal([row["transmissions[0]"], row["transmissions[1]"]], mg.metrics.transmissions(res))
+
+
+def test_the_estimators_lane_loop_is_compiled_interleaved(paper):
+    """The grid sum's lane form asks for two vectors of scenarios side by side
+    (``vmath.lane_form(interleave=2)``): the module names the estimator's lane function, and only it,
+    in ``INTERLEAVE``, and ``lane_module`` compiles it for the lane functions' argument types before
+    any loop calls it (the loops then link that code, as their own calls use the same types)."""
+    import ast
+    import re
+
+    from memsgyro_ctrl import compiler
+    from memsgyro_ctrl.simulate import structure_diagram
+
+    cd = structure_diagram(paper)
+    est = next(bi for bi, b in enumerate(cd.plan.blocks) if b.name == "est")
+    assert compiler.lane_interleaved(cd) == {(est, "out"): 2}
+    src = compiler.lane_source(cd)
+    il = ast.literal_eval(re.search(r"^INTERLEAVE = (.*)$", src, flags=re.MULTILINE).group(1))
+    assert list(il.values()) == [2]
+    (name,) = il
+    body = src[src.index(f"def {name}("):src.index("\n\n\n", src.index(f"def {name}("))]
+    assert f"k{est}_out(" in body and f"k{est}_rhs(" not in body
+    for other in re.findall(r"^def (lanes_\d+)\(", src, flags=re.MULTILINE):
+        if other != name:
+            o = src[src.index(f"def {other}("):src.index("\n\n\n", src.index(f"def {other}("))]
+            assert f"k{est}_out(" not in o
+    lm = compiler.lane_module(cd)
+    assert lm.INTERLEAVE == il
+    assert compiler._lane_signature() in getattr(lm, name).overloads
+    # the loops call the lane functions with exactly these types: no second, uninterleaved version
+    mg.simulate_batch([paper] * 3, T=0.002, dt=DT, record="metrics", lanes=True)
+    assert len(getattr(lm, name).overloads) == 1
+
+
+def test_the_lane_wise_fast_check_flags_exactly_the_failing_lanes(paper):
+    """``ok`` of the lane module against its definition, lane by lane: a state past the bound, an
+    infinite or NaN signal or state, a monitored signal at or past its limit fail; finite signals of
+    any size and sign (1e308, -0.0, subnormal) pass."""
+    import numba
+
+    from memsgyro_ctrl import compiler
+    from memsgyro_ctrl.compiler._stack import data_pointer
+    from memsgyro_ctrl.simulate import structure_diagram
+
+    cd = structure_diagram(paper)
+    lm = compiler.lane_module(cd)
+    ok = lm.ok
+
+    @numba.njit
+    def call(W, bound, lo, hi, OK):
+        ok(data_pointer(W), bound, lo, hi, OK)
+
+    L, nx, ny = lm.LANES, lm.NX, lm.NY
+    mon = [k for k, enforced in cd.plan.mon if enforced]
+    assert mon  # the paper's loop enforces its funnel
+    W = np.zeros((lm.NWROWS, L))
+    rng = np.random.default_rng(3)
+    W[lm.R_X:lm.R_X + nx] = rng.uniform(-1, 1, (nx, L))
+    W[lm.R_Y:lm.R_Y + ny] = rng.uniform(-1, 1, (ny, L))
+    lo, hi = np.full((max(len(cd.plan.mon), 1), L), -2.0), np.full((max(len(cd.plan.mon), 1), L), 2.0)
+    bound = 10.0
+    expect = np.ones(L)
+    W[lm.R_X + 2, 1] = 10.5
+    W[lm.R_X + 0, 2] = -np.inf
+    W[lm.R_X + nx - 1, 3] = np.nan
+    W[lm.R_Y + 5, 4] = np.inf
+    W[lm.R_Y + ny - 1, 5] = -np.inf
+    W[lm.R_Y + 17, 6] = np.nan
+    W[lm.R_Y + mon[0], 7] = 2.0  # at the limit: the limit is strict
+    W[lm.R_Y + mon[-1], 8] = -2.5
+    expect[1:9] = 0.0
+    W[lm.R_X + 1, 9] = 10.0  # at the bound: within it
+    W[lm.R_Y:lm.R_Y + ny, 10] = 1e308  # finite however large: the test of finiteness must not overflow
+    W[lm.R_Y + np.array(mon), 10] = 1.0
+    W[lm.R_Y:lm.R_Y + ny, 11] = -0.0
+    W[lm.R_Y:lm.R_Y + ny, 12] = 5e-324
+    OK = np.full(L, -1.0)
+    call(W, bound, lo, hi, OK)
+    np.testing.assert_array_equal(OK, expect)

@@ -201,3 +201,17 @@ def test_unrolling_keeps_what_a_loop_computes():
         for i in range(a.shape[0]):  # not a constant: left alone
             out[i] = a[i]
     assert vmath._unrolled(h, dict(h.__globals__)) is None
+
+
+def test_a_lane_forms_interleave_count_reaches_the_kernels_that_call_it():
+    from memsgyro_ctrl.blocks.estimators import _hsq, mlp_out, mlp_rhs
+    from memsgyro_ctrl.kernels import vmath
+    from memsgyro_ctrl.kernels.funnel import ppc_in_funnel
+
+    assert vmath.lane_interleave(_hsq) == 2  # its lane form's own count
+    assert vmath.lane_interleave(mlp_out) == 2  # through the kernel it calls
+    assert vmath.lane_interleave(mlp_rhs) == 1  # reads ||h||^2 from the output: no lane form
+    assert vmath.lane_interleave(ppc_in_funnel) == 1
+    for bad in (0, 5, 2.0, "2"):
+        with pytest.raises(ValueError, match="interleave"):
+            vmath.lane_form(_hsq, interleave=bad)

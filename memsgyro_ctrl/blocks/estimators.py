@@ -79,7 +79,9 @@ def _hsq(x_p, x_v, p):
     return basis_sq_norm(x_p, x_v, _centers(p), p[_WIDTH])
 
 
-@lane_form(_hsq)
+# interleave=2: the walk is a chain of dependent products after two exp; two vectors of scenarios
+# side by side take the estimator's lane loop from 22 to 16 ns a lane (docs/performance.md, section 3)
+@lane_form(_hsq, interleave=2)
 @kernel(inline=True)
 def _hsq_lanes(x_p, x_v, p):
     """:func:`_hsq` in the lane-wise engine: the grid sum with a fixed number of terms

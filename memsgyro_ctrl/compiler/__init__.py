@@ -367,10 +367,12 @@ class _Plan:
         return hashlib.sha256(repr(parts).encode()).hexdigest()[:24]
 
     # -- code --------------------------------------------------------------------------
-    def source(self, key: str, lanes: bool = False, rows_p=frozenset()) -> str:
+    def source(self, key: str, lanes: bool = False, rows_p=frozenset(), interleave=None) -> str:
         """The generated module's text; with ``lanes``, the lane-wise module (``compiler/_lanes.py``):
         the same evaluations of the diagram over L scenarios at once, each block in a loop of its own
-        (``rows_p``: the blocks whose kernels stay scalar there, :class:`~._lanes.LaneCode`)."""
+        (``rows_p``: the blocks whose kernels stay scalar there; ``interleave``, ``{(block, role):
+        n}``: the kernels whose lane loops interleave n vectors; :class:`~._lanes.LaneCode`, and
+        :func:`lane_source`, which finds both)."""
         s, blocks = self.system, self.blocks
         sampled_held = set(self.hold_idx)
         mem_held = set(self.mem_hold_idx)
@@ -501,7 +503,7 @@ class _Plan:
                 return ["", "", "@numba.njit(**_JIT)", f"def {sig}:"] + lc.lines(E[4:], bind)
             return E
 
-        lc = LaneCode(rows_p)
+        lc = LaneCode(rows_p, interleave)
         if lanes:
             L += lane_header(self)
         for variant in ("first", "inner") if lanes else ("direct", "first", "inner"):
@@ -566,6 +568,9 @@ class _Plan:
         L += F or ["    pass"]
         if lanes:
             L += lc.defs
+            L += ["", "", "#: the lane functions compiled with LLVM's loop vectoriser interleaving this many vectors of",
+                  "#: scenarios (compile_interleaved, before any call: the loops that call them then link this code)",
+                  f"INTERLEAVE = {dict(sorted(lc.interleaved.items(), key=lambda kv: int(kv[0][6:])))!r}"]
             L.append(LANE_LOOPS)
             return "\n".join(L) + "\n"
         # initialize: every output, then every input, then the init kernels
@@ -861,6 +866,60 @@ def scalar_lane_blocks(cd: CompiledDiagram) -> frozenset:
                      if getattr(b, f"{role}_kernel") is not None and scalar_in_lanes(getattr(b, f"{role}_kernel")))
 
 
+def lane_interleaved(cd: CompiledDiagram) -> dict:
+    """``{(block, role): n}`` for the kernels of ``cd`` whose lane loops ask for an interleave count
+    ``n > 1`` (:func:`~memsgyro_ctrl.kernels.vmath.lane_interleave`)."""
+    from ..kernels.vmath import lane_interleave
+
+    out = {}
+    for bi, b in enumerate(cd.plan.blocks):
+        for role in ("out", "rhs", "update", "partial"):
+            k = getattr(b, f"{role}_kernel")
+            if k is not None and (n := lane_interleave(k)) > 1:
+                out[(bi, role)] = n
+    return out
+
+
+def lane_source(cd: CompiledDiagram) -> str:
+    """The text of ``cd``'s lane-wise module (:func:`lane_module` compiles it)."""
+    return cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd), interleave=lane_interleaved(cd))
+
+
+def _lane_signature():
+    """The argument types of every lane function (``compiler/_lanes.py``): the time, the workspace's,
+    the parameters' and the time table's data pointers, the time table's row, the external inputs."""
+    from numba import types as nt
+
+    p = nt.CPointer(nt.float64)
+    return (nt.float64, p, p, p, nt.int64, nt.Array(nt.float64, 1, "C"))
+
+
+def compile_interleaved(mod) -> None:
+    """Compiles the lane functions of the lane-wise module ``mod`` that its ``INTERLEAVE`` names,
+    each with LLVM's loop vectoriser told to interleave that many vectors of scenarios
+    (``-force-vector-interleave``, an option of the LLVM in the process, set for these compilations
+    alone and reset after each, under numba's compiler lock so that no other compilation sees it).
+    Called before the module's loops are first called, which then link this code; a function already
+    in numba's cache is loaded from it. The count changes the machine code, not the numbers: the
+    loops do not reduce across the lanes."""
+    if not getattr(mod, "INTERLEAVE", None):
+        return
+    import llvmlite.binding as llb
+    from numba.core.compiler_lock import global_compiler_lock
+
+    sig = _lane_signature()
+    with global_compiler_lock:
+        for name, n in mod.INTERLEAVE.items():
+            fn = getattr(mod, name)
+            if sig in fn.overloads:
+                continue
+            llb.set_option("memsgyro_ctrl", f"-force-vector-interleave={int(n)}")
+            try:
+                fn.compile(sig)
+            finally:
+                llb.set_option("memsgyro_ctrl", "-force-vector-interleave=0")
+
+
 def lane_module(cd: CompiledDiagram):
     """The lane-wise module of a compiled diagram (``compiler/_lanes.py``), generated, compiled and
     cached on first use: every block's kernels compiled lane-wise, then the lane-wise step."""
@@ -879,8 +938,8 @@ def lane_module(cd: CompiledDiagram):
             # the file's name also carries vmath's digest: its exp, log and transform of the kernels
             # are compiled into the module without appearing in its text (numba's cache would keep
             # the machine code of an older vmath)
-            mod = _load(f"{cd.key}_{_vmath_digest()}", cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd)),
-                        prefix="lanes")
+            mod = _load(f"{cd.key}_{_vmath_digest()}", lane_source(cd), prefix="lanes")
+            compile_interleaved(mod)
             _LANE_MODULES[cd.key] = mod
         return mod
 

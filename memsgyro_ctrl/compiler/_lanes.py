@@ -51,8 +51,13 @@ class LaneCode:
     writes a signal: "too many memory checks needed".) Two loops of the same text are one function.
     """
 
-    def __init__(self, rows_p=frozenset()):
+    def __init__(self, rows_p=frozenset(), interleave=None):
         self.defs: list[str] = []
+        #: ``{(block, role): n}``: the kernels whose lane loops ask LLVM to interleave n vectors of
+        #: scenarios (:func:`~memsgyro_ctrl.kernels.vmath.lane_interleave`); :attr:`interleaved`
+        #: names the lane functions that call them, with their count
+        self.interleave = dict(interleave or {})
+        self.interleaved: dict[str, int] = {}
         self._by_body: dict[str, str] = {}
         #: the blocks whose kernels stay scalar code in the lanes (:func:`~memsgyro_ctrl.kernels.vmath.scalar_in_lanes`):
         #: their lane loops read each scenario's parameters as a contiguous row of ``PT`` (``P``
@@ -114,6 +119,10 @@ class LaneCode:
             name = f"lanes_{len(self._by_body)}"
             self._by_body[text] = name
             self.defs += ["", "", "@numba.njit(**_JIT)", f"def {name}(t, Wp, Pp, TBp, ti, uext):", text]
+            n = max((self.interleave.get((int(b), role), 1)
+                     for t in stmts for b, role in re.findall(r"\bk(\d+)_(\w+)\(", t)), default=1)
+            if n > 1:
+                self.interleaved[name] = n
         return f"{name}(t, Wp, Pp, TBp, ti, uext)"
 
 

@@ -29,7 +29,7 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
-__all__ = ["lane_form", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
+__all__ = ["lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
 
 _JIT = {"inline": "always", "error_model": "numpy", "cache": True, "nogil": True}
 
@@ -122,10 +122,11 @@ _VMATH.__dict__.update({k: v for k, v in math.__dict__.items() if not k.startswi
 _VMATH.exp = vexp
 _VMATH.log = vlog
 _LANE_FORMS: dict = {}
+_INTERLEAVE: dict = {}
 _LANEWISE: dict = {}
 
 
-def lane_form(of):
+def lane_form(of, interleave: int = 1):
     """Decorator: the kernel it decorates is the lane form of the kernel ``of``.
 
     The same equation as ``of`` (same arguments, same result to rounding) without a loop of varying
@@ -133,11 +134,47 @@ def lane_form(of):
     may hold only for some parameters (the grid sum's for grids of a bounded size): the block whose
     kernels reach it then says so with its ``lanes_ok(p)`` (see :class:`~memsgyro_ctrl.KernelBlock`),
     and the scenarios it refuses run in the scalar engine.
+
+    ``interleave``: how many vectors of scenarios the lane loop that calls it works on side by side
+    (LLVM's loop vectoriser's interleave count, :func:`lane_interleave`). For a lane form that is
+    one long chain of dependent operations (the grid sum's walk after its two ``exp``), one vector's
+    chain is longer than the processor can look ahead, and a second vector's, interleaved with it
+    instruction by instruction, fills the wait. The count changes no number: the lanes are
+    independent, and the loop does not reduce across them.
     """
+    if not (isinstance(interleave, int) and 1 <= interleave <= 4):
+        raise ValueError(f"interleave={interleave!r}: an integer from 1 to 4")
+
     def register(fn):
         _LANE_FORMS[getattr(of, "py_func", of)] = fn
+        _INTERLEAVE[getattr(fn, "py_func", fn)] = interleave
         return fn
     return register
+
+
+def lane_interleave(kernel) -> int:
+    """The interleave count the lane loop calling ``kernel`` asks for: the largest of the lane forms
+    ``kernel`` reaches (itself, or a kernel it calls, at any depth; :func:`lane_form`), 1 if none."""
+    seen: set = set()
+
+    def walk(f) -> int:
+        f = getattr(f, "py_func", f)
+        if f in seen:
+            return 1
+        seen.add(f)
+        lf = _LANE_FORMS.get(f)
+        n = 1
+        if lf is not None:
+            n = _INTERLEAVE.get(getattr(lf, "py_func", lf), 1)
+            f = getattr(lf, "py_func", lf)
+            seen.add(f)
+        for name in _global_names(f.__code__):
+            v = f.__globals__.get(name)
+            if isinstance(v, CPUDispatcher):
+                n = max(n, walk(v))
+        return n
+
+    return walk(kernel)
 
 
 def lanewise(kernel):
