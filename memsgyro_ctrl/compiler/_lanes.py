@@ -153,22 +153,26 @@ def lane_header(plan) -> list[str]:
 
 def lane_ok(plan) -> list[str]:
     """``ok``, lane-wise: ``OK[l]`` is 1 when lane l's point passes the fast test of the scalar
-    ``ok`` (every state within the bound, every signal finite, every enforced limit kept), row by
-    row with selects (no branch: the loops vectorise)."""
-    L = ["", "", "@numba.njit(**_JIT)", "def ok(Wp, bound, mon_lo, mon_hi, OK):",
-         "    x = numba.carray(at(Wp, OFF_X), (ROWS_X, LANES))",
-         "    Y = numba.carray(at(Wp, OFF_Y), (ROWS_Y, LANES))",
-         "    for l in range(LANES):", "        OK[l] = 1.0",
-         "    for j in range(NX):", "        for l in range(LANES):",
-         "            OK[l] = OK[l] if abs(x[j, l]) <= bound else 0.0",
-         "    for j in range(NY):", "        for l in range(LANES):",
-         "            OK[l] = OK[l] if abs(Y[j, l]) < math.inf else 0.0"]
+    ``ok`` (every state within the bound, every signal finite, every enforced limit kept): one
+    expression a lane, no branch and no store but the last, so that the loop vectorises. A signal's
+    finiteness is read from ``Y * 0.0``, zero for a finite number and NaN otherwise, summed over the
+    signals (a product and a sum a signal, where a test of ``abs(Y) < inf`` with a select and the
+    flag's store took three operations and a masked load and store: 6.6 against 9.7 ns a lane).
+    A lane that fails it is looked at by the scalar module's ``check``, which says what failed."""
+    terms = [f"(abs(x[{j}, l]) <= bound)" for j in range(plan.nx)]
+    if plan.ny:
+        fin = [f"Y[{k}, l] * 0.0" for k in range(plan.ny)]
+        terms.append("(" + "\n                  + ".join(" + ".join(fin[i:i + 6]) for i in range(0, len(fin), 6))
+                     + " == 0.0)")
     for m, (k, enforced) in enumerate(plan.mon):
         if enforced:
-            L += ["    for l in range(LANES):",
-                  f"        OK[l] = OK[l] if Y[{k}, l] > mon_lo[{m}, l] else 0.0",
-                  f"        OK[l] = OK[l] if Y[{k}, l] < mon_hi[{m}, l] else 0.0"]
-    return L
+            terms += [f"(Y[{k}, l] > mon_lo[{m}, l])", f"(Y[{k}, l] < mon_hi[{m}, l])"]
+    cond = "\n                & ".join(terms) if terms else "True"
+    return ["", "", "@numba.njit(**_JIT)", "def ok(Wp, bound, mon_lo, mon_hi, OK):",
+            "    x = numba.carray(at(Wp, OFF_X), (ROWS_X, LANES))",
+            "    Y = numba.carray(at(Wp, OFF_Y), (ROWS_Y, LANES))",
+            "    for l in range(LANES):",
+            f"        OK[l] = 1.0 if ({cond}) else 0.0"]
 
 
 #: Scenarios per group (the lane arrays' second axis).
