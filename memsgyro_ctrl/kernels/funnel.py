@@ -61,9 +61,10 @@ def transform_gain(zeta, rho, eps_lo, eps_up):
 
 
 @kernel
-def virtual_control(z, xpd_dot, rho, rho_dot, e_p, k1):
-    """Virtual control (26): ``alpha = -k1 z + x_pd' + rho' e_p / rho``."""
-    return -k1 * z + xpd_dot + rho_dot * e_p / rho
+def virtual_control(z, xpd_dot, rho_dot, zeta, k1):
+    """Virtual control (26): ``alpha = -k1 z + x_pd' + rho' e_p / rho``, written ``rho' zeta`` with
+    ``zeta = e_p / rho`` (13): the same term, with the division the transform already made."""
+    return -k1 * z + xpd_dot + rho_dot * zeta
 
 
 @kernel
@@ -72,7 +73,7 @@ def ppc_in_funnel(x_p, x_pd, xpd_dot, rho, rho_dot, eps_lo, eps_up, k1):
     e_p = x_p - x_pd  # (12)
     zeta = e_p / rho
     z = transformed_error(zeta, eps_lo, eps_up)
-    alpha = virtual_control(z, xpd_dot, rho, rho_dot, e_p, k1)
+    alpha = virtual_control(z, xpd_dot, rho_dot, zeta, k1)
     return e_p, zeta, z, alpha
 
 
