@@ -148,7 +148,7 @@ def test_virtual_control_26():
     assert funnel.virtual_control(0.2, 4.17, -3.0, 0.1 / 0.5, 150.0) == pytest.approx(-150 * 0.2 + 4.17 - 3.0 * 0.1 / 0.5)
     # in the block's kernel, from the transform's own zeta
     e_p, zeta, z, alpha = funnel.ppc_in_funnel(0.35, 0.25, 4.17, 0.5, -3.0, 1.0, 1.0, 150.0)
-    assert (e_p, zeta) == pytest.approx((0.1, 0.2))
+    assert (e_p, zeta, z) == pytest.approx((0.1, 0.2, 0.5 * math.log(1.2 / 0.8)))
     assert alpha == pytest.approx(-150 * 0.5 * math.log(1.2 / 0.8) + 4.17 - 3.0 * 0.1 / 0.5, rel=1e-14)
 
 
