@@ -151,19 +151,26 @@ def lane_header(plan) -> list[str]:
     return L
 
 
+def _tree_sum(terms: list[str]) -> str:
+    """``terms`` summed as a balanced tree of parenthesised pairs: a chain of dependent additions
+    ``log2(n)`` deep, not ``n`` (the sum of ``Y * 0.0`` is zero or NaN whatever its order)."""
+    while len(terms) > 1:
+        terms = [f"({terms[i]} + {terms[i + 1]})" if i + 1 < len(terms) else terms[i]
+                 for i in range(0, len(terms), 2)]
+    return terms[0]
+
+
 def lane_ok(plan) -> list[str]:
     """``ok``, lane-wise: ``OK[l]`` is 1 when lane l's point passes the fast test of the scalar
     ``ok`` (every state within the bound, every signal finite, every enforced limit kept): one
     expression a lane, no branch and no store but the last, so that the loop vectorises. A signal's
     finiteness is read from ``Y * 0.0``, zero for a finite number and NaN otherwise, summed over the
-    signals (a product and a sum a signal, where a test of ``abs(Y) < inf`` with a select and the
-    flag's store took three operations and a masked load and store: 6.6 against 9.7 ns a lane).
+    signals as a balanced tree (a product and a sum a signal, where a test of ``abs(Y) < inf`` with
+    a select and the flag's store took three operations and a masked load and store).
     A lane that fails it is looked at by the scalar module's ``check``, which says what failed."""
     terms = [f"(abs(x[{j}, l]) <= bound)" for j in range(plan.nx)]
     if plan.ny:
-        fin = [f"Y[{k}, l] * 0.0" for k in range(plan.ny)]
-        terms.append("(" + "\n                  + ".join(" + ".join(fin[i:i + 6]) for i in range(0, len(fin), 6))
-                     + " == 0.0)")
+        terms.append(f"({_tree_sum([f'Y[{k}, l] * 0.0' for k in range(plan.ny)])} == 0.0)")
     for m, (k, enforced) in enumerate(plan.mon):
         if enforced:
             terms += [f"(Y[{k}, l] > mon_lo[{m}, l])", f"(Y[{k}, l] < mon_hi[{m}, l])"]
