@@ -901,7 +901,8 @@ def compile_interleaved(mod) -> None:
     alone and reset after each, under numba's compiler lock so that no other compilation sees it).
     Called before the module's loops are first called, which then link this code; a function already
     in numba's cache is loaded from it. The count changes the machine code, not the numbers: the
-    loops do not reduce across the lanes."""
+    loops do not reduce across the lanes. (The option is reset to LLVM's default, 0: a value set
+    by other code in the process before is not restored, as LLVM gives no way to read it.)"""
     if not getattr(mod, "INTERLEAVE", None):
         return
     import llvmlite.binding as llb
