@@ -532,7 +532,7 @@ class KernelBlock(ct.NonlinearIOSystem):
 
 
 def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name=None, x0=None,
-                 feedthrough=None, init=None, update=None, grid=None, partial=None) -> KernelBlock:
+                 feedthrough=None, init=None, update=None, grid=None, partial=None, lanes_ok=None) -> KernelBlock:
     """A block of one's own from numba kernels: runs in python-control and in the compiled engine.
 
     Parameters
@@ -581,6 +581,12 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
         ``out`` at the inner RK4 stages when no other output of the block is needed there (the
         law's ``e_v`` in the sampled mode, whose control is held over the step). python-control
         and every sample instant use ``out``.
+    lanes_ok : callable, optional
+        ``lanes_ok(p) -> bool``, for the lane-wise engine (``simulate_batch(..., lanes=True)``):
+        whether the lane forms the block's kernels reach
+        (:func:`~memsgyro_ctrl.kernels.vmath.lane_form`) hold for the parameters ``p`` (the
+        block's own, as its kernels see them). The scenarios it refuses run in the scalar engine.
+        Default: every ``p``. See ``docs/writing_a_block.md``, "In the lane-wise engine".
 
     Returns
     -------
@@ -602,7 +608,12 @@ def kernel_block(out, rhs=None, *, inputs, outputs, states=(), params=None, name
     array([ 0., -3.])
     """
     label = name or "block"
-    return KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
-                       record=UserRecord(label, params), name=name, x0=x0, feedthrough=feedthrough, init=init,
-                       kind="user", update=update, grid=grid, partial=partial)
+    if lanes_ok is not None and not callable(lanes_ok):
+        raise ValidationError("lanes_ok", lanes_ok, "a function lanes_ok(p) -> bool, or None",
+                              hint=f"the block {label!r}")
+    blk = KernelBlock(out, rhs, inputs=inputs, outputs=outputs, states=states,
+                      record=UserRecord(label, params), name=name, x0=x0, feedthrough=feedthrough, init=init,
+                      kind="user", update=update, grid=grid, partial=partial)
+    blk.lanes_ok = lanes_ok
+    return blk
 

@@ -12,6 +12,7 @@ import pytest
 
 import memsgyro_ctrl as mg
 from memsgyro_ctrl import batch
+from memsgyro_ctrl.kernels.vmath import lane_form
 from memsgyro_ctrl.signals import vec
 
 T, DT, T_FROM = 0.03, 1e-4, 0.015
@@ -76,3 +77,65 @@ def test_a_users_block_runs_lane_wise_from_the_same_file(paper):
     assert isinstance(sys, ct.InterconnectedSystem)
     np.testing.assert_allclose(q.output(0.0, [], [0.1, -0.2]),
                                [0.1 * (1 - math.exp(-4.0)), -0.2 * (1 - math.exp(-16.0))], rtol=1e-15)
+
+
+# ----------------------------------------------------------------------------- a user's lane form
+@numba.njit
+def _series(a, n):
+    """sum_{k < n} a^k / k!: a loop whose length is a parameter (it would keep the kernel scalar)."""
+    s = 0.0
+    term = 1.0
+    for k in range(int(n)):
+        s += term
+        term *= a / (k + 1)
+    return s
+
+
+@lane_form(_series, interleave=2)
+@numba.njit(inline="always")
+def _series_lanes(a, n):
+    """The same terms in the same order for n <= 8: eight fixed steps, the ones past n adding 0."""
+    s = 0.0
+    term = 1.0
+    for k in range(8):
+        s += term if k < n else 0.0
+        term *= a / (k + 1)
+    return s
+
+
+@numba.njit
+def series_gain_out(t, x, u, p, y):
+    """u_q = g u, with g the exponential series of p[1] truncated at p[0] terms, per axis."""
+    g = _series(p[1], p[0])
+    for i in range(2):
+        y[i] = g * u[i]
+
+
+def test_a_users_lane_form_with_its_lanes_ok(paper):
+    from memsgyro_ctrl import compiler
+    from memsgyro_ctrl.kernels import vmath
+
+    with pytest.raises(mg.ValidationError) as err:
+        mg.kernel_block(series_gain_out, inputs=vec("u"), outputs=vec("u_q"), params={"n": 4.0, "a": 0.01},
+                        lanes_ok=True)
+    assert err.value.parameter == "lanes_ok"
+    q = mg.kernel_block(series_gain_out, inputs=vec("u"), outputs=vec("u_q"), params={"n": 4.0, "a": 0.01},
+                        name="quant", lanes_ok=lambda p: p[0] <= 8)
+    sys = mg.build_closed_loop(paper, quantizer=q)
+    cd = mg.compile(sys)
+    qi = next(bi for bi, b in enumerate(cd.plan.blocks) if b.name == "quant")
+    assert not vmath.scalar_in_lanes(series_gain_out)  # the lane form stands in for the loop
+    assert qi not in compiler.scalar_lane_blocks(cd)
+    assert compiler.lane_interleaved(cd)[(qi, "out")] == 2
+    params = [{"n": n, "a": a} for n, a in ((3.0, 0.01), (5.0, -0.02), (8.0, 0.05), (12.0, 0.03))]
+    kw = {"T": T, "dt": DT, "record": "metrics", "t_from": T_FROM, "params": params, "mode": "sampled"}
+    lanes = mg.simulate_batch(sys, lanes=True, **kw)
+    scalar = mg.simulate_batch(sys, **kw)
+    assert lanes.info["lanes"] == 3  # n = 12 is beyond the lane form: the scalar engine ran it
+    for b in range(4):
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=True)
+    assert lanes.metrics["steady_std[0]"].nunique() == 4
+    # python-control sees the kernel itself, n terms
+    g = sum(0.03**k / math.factorial(k) for k in range(12))
+    np.testing.assert_allclose(q.output(0.0, [], [0.5, -0.25], params={"n": 12.0, "a": 0.03}), [0.5 * g, -0.25 * g],
+                               rtol=1e-15)
