@@ -212,6 +212,9 @@ def test_a_lane_forms_interleave_count_reaches_the_kernels_that_call_it():
     assert vmath.lane_interleave(mlp_out) == 2  # through the kernel it calls
     assert vmath.lane_interleave(mlp_rhs) == 1  # reads ||h||^2 from the output: no lane form
     assert vmath.lane_interleave(ppc_in_funnel) == 1
-    for bad in (0, 5, 2.0, "2"):
-        with pytest.raises(ValueError, match="interleave"):
+    import memsgyro_ctrl as mg
+
+    for bad in (0, 5, 2.0, "2", True):
+        with pytest.raises(mg.ValidationError) as err:
             vmath.lane_form(_hsq, interleave=bad)
+        assert err.value.parameter == "interleave"

@@ -142,8 +142,10 @@ def lane_form(of, interleave: int = 1):
     instruction by instruction, fills the wait. The count changes no number: the lanes are
     independent, and the loop does not reduce across them.
     """
-    if not (isinstance(interleave, int) and 1 <= interleave <= 4):
-        raise ValueError(f"interleave={interleave!r}: an integer from 1 to 4")
+    if not (isinstance(interleave, int) and not isinstance(interleave, bool) and 1 <= interleave <= 4):
+        from ..errors import ValidationError
+
+        raise ValidationError("interleave", interleave, "an integer from 1 to 4")
 
     def register(fn):
         _LANE_FORMS[getattr(of, "py_func", of)] = fn
