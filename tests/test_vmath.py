@@ -204,6 +204,7 @@ def test_unrolling_keeps_what_a_loop_computes():
 
 
 def test_a_lane_forms_interleave_count_reaches_the_kernels_that_call_it():
+    import memsgyro_ctrl as mg
     from memsgyro_ctrl.blocks.estimators import _hsq, mlp_out, mlp_rhs
     from memsgyro_ctrl.kernels import vmath
     from memsgyro_ctrl.kernels.funnel import ppc_in_funnel
@@ -212,8 +213,6 @@ def test_a_lane_forms_interleave_count_reaches_the_kernels_that_call_it():
     assert vmath.lane_interleave(mlp_out) == 2  # through the kernel it calls
     assert vmath.lane_interleave(mlp_rhs) == 1  # reads ||h||^2 from the output: no lane form
     assert vmath.lane_interleave(ppc_in_funnel) == 1
-    import memsgyro_ctrl as mg
-
     for bad in (0, 5, 2.0, "2", True):
         with pytest.raises(mg.ValidationError) as err:
             vmath.lane_form(_hsq, interleave=bad)
