@@ -46,6 +46,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import numbers
+import operator
 from collections.abc import Callable, Mapping, Sequence
 
 import control as ct
@@ -168,9 +169,9 @@ class ConfigRecord(ParamRecord):
         """
         if self._groups is None:
             return self.packer(cfg)
-        groups = tuple(getattr(cfg, g, None) for g in self._groups)
+        groups = [getattr(cfg, g, None) for g in self._groups]
         last_groups, last_key, last_p = self._last_cfg
-        if last_groups is not None and all(a is b for a, b in zip(groups, last_groups)):
+        if last_groups is not None and all(map(operator.is_, groups, last_groups)):
             return last_p  # the same (frozen) records: the same values
         key = tuple(cfg.get(n) for n in self.names)
         try:

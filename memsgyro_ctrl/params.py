@@ -62,6 +62,8 @@ def _is_real(value) -> bool:
 
 def _finite_float(owner: str, name: str, value) -> float:
     """``value`` as a float: a real number (strings and bools are refused, not converted), finite."""
+    if type(value) is float and math.isfinite(value):  # the common case, decided without the checks below
+        return value
     if not _is_real(value):
         if isinstance(value, (str, bytes)):
             hint = "This is a string: give the number itself, e.g. 0.1 rather than '0.1'."
@@ -94,15 +96,10 @@ def _pair(owner: str, name: str, value, *, positive=False, nonneg=False, open01=
     """Coerce ``value`` to a pair of finite floats and check its sign/range."""
     if isinstance(value, str):
         raise ValidationError(f"{owner}.{name}", value, "a pair of numbers (axis1, axis2)")
-    arr = np.asarray(value, dtype=object)
-    if arr.ndim == 0:
-        items = [value, value]
-    elif arr.shape == (2,):
-        items = list(value)
+    if type(value) is tuple and len(value) == 2 and type(value[0]) is float and type(value[1]) is float:
+        items = value  # a pair of floats (what a validated record holds): no array needed to tell
     else:
-        raise ValidationError(
-            f"{owner}.{name}", value, "a pair (axis1, axis2) or a single number for both axes"
-        )
+        items = _pair_items(owner, name, value)
     out = tuple(_finite_float(owner, name, v) for v in items)
     for v in out:
         if positive and not v > 0:
@@ -114,9 +111,27 @@ def _pair(owner: str, name: str, value, *, positive=False, nonneg=False, open01=
     return out
 
 
+def _pair_items(owner: str, name: str, value) -> list:
+    """The two items of a pair given as a sequence, or one number twice."""
+    arr = np.asarray(value, dtype=object)
+    if arr.ndim == 0:
+        items = [value, value]
+    elif arr.shape == (2,):
+        items = list(value)
+    else:
+        raise ValidationError(
+            f"{owner}.{name}", value, "a pair (axis1, axis2) or a single number for both axes"
+        )
+    return items
+
+
 def _matrix(owner: str, name: str, value) -> tuple:
     if isinstance(value, (str, bytes)):
         raise ValidationError(f"{owner}.{name}", value, "a 2x2 matrix of real numbers")
+    if (type(value) is tuple and len(value) == 2 and type(value[0]) is tuple and type(value[1]) is tuple
+            and len(value[0]) == 2 and len(value[1]) == 2):
+        # nested pairs (what a validated record holds): no array needed to tell the shape
+        return tuple(tuple(_finite_float(owner, name, v) for v in row) for row in value)
     try:
         arr = np.asarray(value, dtype=object)
     except (TypeError, ValueError):

@@ -107,6 +107,13 @@ BAD = [
     ({"dist_cos_amp": (1.0, float("nan"))}, "DisturbanceParams.cos_amp"),
     ({"Omega_z": float("-inf")}, "PlantParams.Omega_z"),
     ({"tau": (0.01, -0.02)}, "DSCParams.tau"),
+    # what the checks of tuples of Python floats must still refuse
+    ({"dist_cos_amp": (True, 1.0)}, "DisturbanceParams.cos_amp"),
+    ({"dist_sin_amp": ((1.0, 2.0), (3.0, 4.0))}, "DisturbanceParams.sin_amp"),
+    ({"K": ((1.0, 2.0), (2.0, "3"))}, "PlantParams.K"),
+    ({"K": ((1.0, 2.0), (2.0,))}, "PlantParams.K"),
+    ({"D": ((0.01, 0.0), (0.0, 0.01, 0.0))}, "PlantParams.D"),
+    ({"K": ((1.0, 2.0), (2.0, True))}, "PlantParams.K"),
 ]
 
 
@@ -119,6 +126,19 @@ def test_bad_parameters_name_themselves(paper, change, param):
     assert msg.startswith(param + ": must be")
     assert "got" in msg
     assert isinstance(info.value, ValueError)
+
+
+def test_pairs_and_matrices_read_the_same_in_every_form(paper):
+    """Tuples of Python floats (checked without an array) give the same record as lists, arrays,
+    ints and numpy scalars."""
+    forms = [((355.0, 71.0), (71.0, 533.0)), [[355.0, 71.0], [71.0, 533.0]], np.array([[355, 71], [71, 533]]),
+             ((355, 71), (71, 533)), ((np.float64(355.0), 71.0), (71.0, np.float32(533.0)))]
+    recs = [paper.replace(K=k, dist_cos_amp=(np.float64(20.0), 10)).plant for k in forms]
+    assert all(r == recs[0] for r in recs)
+    assert all(type(v) is float for r in recs for row in r.K for v in row)
+    amps = [paper.replace(dist_cos_amp=a).disturbance.cos_amp for a in ((20.0, 10.0), [20, 10], np.array([20.0, 10.0]))]
+    assert amps == [(20.0, 10.0)] * 3 and all(type(v) is float for a in amps for v in a)
+    assert paper.replace(dist_cos_amp=5.0).disturbance.cos_amp == (5.0, 5.0)
 
 
 def test_unknown_name_lists_valid_names(paper):
