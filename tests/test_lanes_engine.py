@@ -109,6 +109,27 @@ def test_monte_carlo_in_lanes(paper):
     assert list(a.runs["status"]) == list(b.runs["status"])
 
 
+def test_montecarlo_command_in_lanes(tmp_path, capsys):
+    """``memsgyro montecarlo --lanes``: the lane-wise engine from the command line, the same runs."""
+    import json
+
+    import pandas as pd
+
+    from memsgyro_ctrl.cli import main
+
+    argv = ["montecarlo", "--T", "0.02", "--t-from", "0.01", "--n", "40", "--seed", "2", "--K", "0.05",
+            "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "lanes"), "--lanes"]) == 0
+    assert main([*argv, "--out", str(tmp_path / "scalar")]) == 0
+    capsys.readouterr()
+    meta = [json.loads((tmp_path / d / "montecarlo.json").read_text()) for d in ("lanes", "scalar")]
+    assert [m["lanes"] for m in meta] == [True, False]
+    a, b = (pd.read_csv(tmp_path / d / "runs.csv") for d in ("lanes", "scalar"))
+    assert list(a["status"]) == list(b["status"]) == ["ok"] * 40
+    assert (a["transmissions[0]"] == b["transmissions[0]"]).all()
+    np.testing.assert_allclose(a["steady_std[1]"], b["steady_std[1]"], rtol=1e-9)
+
+
 @pytest.mark.parametrize(("kw", "name"), [({"lanes": "yes"}, "lanes"), ({"lanes": True, "record": "full"}, "lanes")])
 def test_bad_lane_arguments(paper, kw, name):
     kw = {"record": "metrics", **kw}

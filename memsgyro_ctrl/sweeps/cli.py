@@ -132,6 +132,9 @@ def add_parser(subparsers) -> None:
     m.add_argument("--disturbance", type=nonneg_float, default=None,
                    help="relative uncertainty of the amplitudes of (60)")
     m.add_argument("--distribution", default="uniform", choices=["uniform", "normal"])
+    m.add_argument("--lanes", action="store_true",
+                   help="run in the lane-wise engine (SIMD across runs: about twice as fast for large --n, after a "
+                        "compile of about 40 s the first time on a machine; the same figures to rounding)")
     m.add_argument("--force", action="store_true", help="write into a non-empty DIR, replacing the study's files")
     m.set_defaults(func=_run_montecarlo)
 
@@ -296,7 +299,8 @@ def _run_montecarlo(args) -> int:
         cfg = getattr(mg.presets, args.preset)()
         mc = mg.monte_carlo(cfg, unc, n=args.n, seed=args.seed, T=args.T, dt=args.dt, mode=args.mode,
                             controller=args.controller, estimator=args.estimator, quantizer=q,
-                            t_from=_t_from(args), distribution=args.distribution, progress=not args.no_progress)
+                            t_from=_t_from(args), distribution=args.distribution, progress=not args.no_progress,
+                            lanes=args.lanes)
         with _io.staging_directory(out) as stage:
             staged = [os.path.join(stage, f) for f in MC_FILES]
             _write_montecarlo(mc, args, staged)
@@ -326,7 +330,7 @@ def _write_montecarlo(mc, args, paths) -> None:
     with open(paths[4], "w", encoding="utf-8") as f:
         json.dump({"n": mc.n, "seed": mc.seed, "uncertainty": mc.uncertainty, "distribution": mc.distribution,
                    "settings": mc.settings, "preset": args.preset, "in_funnel_share": mc.in_funnel_share,
-                   "wall_time_s": mc.info["wall_time_s"]}, f, indent=1)
+                   "lanes": mc.info["lanes"], "wall_time_s": mc.info["wall_time_s"]}, f, indent=1)
 
 
 def _mc_figure(mc, path) -> None:

@@ -163,7 +163,7 @@ def _perturbed(cfg: Config, vals: np.ndarray) -> list:
 def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0, dt: float = 1e-4,
                 mode: str = "sampled", controller: str = "ppc", estimator: str = "mlp",
                 quantizer: str | None = "log", t_from: float | None = None, distribution: str = "uniform",
-                chunk_size: int = 250, progress: bool = False, lanes: bool = False) -> MonteCarloResult:
+                chunk_size: int = 256, progress: bool = False, lanes: bool = False) -> MonteCarloResult:
     """Run the loop ``n`` times under relative uncertainty of the plant and the disturbance.
 
     Parameters
@@ -184,7 +184,9 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
         ``min(0.5, T/2)``); the default mode is ``"sampled"``.
     distribution : {"uniform", "normal"}
     chunk_size : int
-        Runs per compiled batch call (memory stays a few numbers a run whatever ``n``).
+        Runs per compiled batch call (memory stays a few numbers a run whatever ``n``). The
+        default, 256, is a whole number of the lane-wise engine's groups of 32 for each of 2, 4 or 8
+        threads.
     progress : bool
         Show a tqdm progress bar over the chunks.
     lanes : bool
