@@ -281,12 +281,13 @@ def _is_kernel(fn) -> bool:
 
 def kernel_identity(fn) -> str:
     """A digest of a kernel's code (its source and those of the compiled functions it calls, and
-    the lane form of each, :func:`~memsgyro_ctrl.kernels.vmath.lane_form`).
+    the lane form of each, :func:`~memsgyro_ctrl.kernels.vmath.lane_form` and
+    :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`).
 
     Part of the compiled diagram's cache key: editing a kernel or its lane form recompiles,
     changing a parameter never does.
     """
-    from .kernels.vmath import _LANE_FORMS
+    from .kernels.vmath import _GRID_LANE_FORMS, _LANE_FORMS
 
     seen = set()
     h = hashlib.sha256()
@@ -312,9 +313,10 @@ def kernel_identity(fn) -> str:
                 visit(obj)
             elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
                 h.update(f"{name}={obj!r}".encode())
-        form = _LANE_FORMS.get(py)
-        if form is not None:
-            visit(form)
+        for forms in (_LANE_FORMS, _GRID_LANE_FORMS):
+            form = forms.get(py)
+            if form is not None:
+                visit(form)
 
     visit(fn)
     return h.hexdigest()[:20]

@@ -219,6 +219,15 @@ def test_a_kernels_lane_form_and_vmath_are_part_of_the_cache_key(paper, monkeypa
     assert kernel_identity(mlp_out) != before
     monkeypatch.undo()
     assert kernel_identity(mlp_out) == before
+    # the lane-wise form of a grid kernel too
+    from memsgyro_ctrl.blocks.gyroscope import disturbance_grid_out
+    from memsgyro_ctrl.blocks.reference import grid as reference_grid
+
+    before = kernel_identity(disturbance_grid_out)
+    monkeypatch.setitem(vmath._GRID_LANE_FORMS, disturbance_grid_out.py_func, reference_grid)
+    assert kernel_identity(disturbance_grid_out) != before
+    monkeypatch.undo()
+    assert kernel_identity(disturbance_grid_out) == before
 
     cd = mg.compile(mg.build_closed_loop(paper))
     lm = comp.lane_module(cd)

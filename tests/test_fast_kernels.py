@@ -116,6 +116,45 @@ def test_time_recurrences_match_the_direct_formulas(t0):
     np.testing.assert_allclose(D[:, 0], 20.0 * np.cos(30.0 * t) + 30.0 * np.sin(20.0 * t), rtol=0, atol=1e-11)
 
 
+@pytest.mark.parametrize("t0", [0.0, 0.731, 100.0])
+def test_disturbance_lane_form_is_the_grid_kernel_scenario_by_scenario(t0):
+    """The lane-wise form of (60) on the grid (every scenario at once, the scenarios innermost)
+    gives each scenario's table of the scalar recurrence bit for bit, and (60) itself to rounding."""
+    h, n, L = 0.5e-4, 257, 32
+    rng = np.random.default_rng(5)
+    ca, cf, sa, sf = (rng.uniform(lo, hi, L) for lo, hi in ((-30, 30), (1, 60), (-30, 30), (1, 60)))
+    Y = np.full((n, 3, L), np.nan)
+    plant.disturbance_grid_lanes(t0, h, n, ca, cf, sa, sf, Y, 1)
+    D = np.zeros((n, 1))
+    t = t0 + h * np.arange(n)
+    for l in range(L):
+        plant.disturbance_grid(t0, h, n, ca[l], cf[l], sa[l], sf[l], D, 0)
+        assert np.array_equal(Y[:, 1, l], D[:, 0]), l
+        # to the rounding of the arguments w t (about 1e-16 w t) and of the recurrence's n steps
+        tol = (abs(ca[l]) + abs(sa[l])) * (4e-16 * max(cf[l], sf[l]) * t[-1] + 1e-13)
+        np.testing.assert_allclose(Y[:, 1, l], ca[l] * np.cos(cf[l] * t) + sa[l] * np.sin(sf[l] * t), rtol=0,
+                                   atol=tol)
+    assert np.isnan(Y[:, [0, 2]]).all()  # only its column
+
+
+def test_the_disturbance_blocks_grid_lane_form_is_its_grid_kernel_lane_by_lane():
+    from memsgyro_ctrl.kernels import vmath
+
+    cfg = mg.presets.paper()
+    blk = mg.blocks.disturbance(cfg)
+    form = vmath.grid_lanes(blk.grid_kernel)
+    assert form is not None and vmath.grid_lanes(mg.blocks.reference(cfg).grid_kernel) is None
+    h, n, t0, L = 0.5e-4, 257, 3.21, 8
+    cfgs = [cfg.replace(dist_cos_amp=(20 + k, 10 - k), dist_sin_freq=(20 + 0.5 * k, 25.0)) for k in range(L)]
+    P = np.ascontiguousarray(np.stack([blk.record.pack_config(c) for c in cfgs], axis=1))
+    Y = np.zeros((n, 2, L))
+    form(t0, h, n, P, Y)
+    for l in range(L):
+        want = np.zeros((n, 2))
+        blk.grid_kernel(t0, h, n, P[:, l].copy(), want)
+        assert np.array_equal(Y[:, :, l], want), l
+
+
 def test_time_blocks_grid_kernels_agree_with_their_outputs():
     cfg = mg.presets.paper()
     h, n, t0 = 0.5e-4, 257, 12.345

@@ -100,6 +100,32 @@ def test_scenarios_outside_the_lane_forms_run_in_the_scalar_engine(paper):
     _compare(out.metrics.iloc[0], ref.metrics.iloc[0])
 
 
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_scenarios_with_their_own_disturbance(paper, mode):
+    """Scenarios whose disturbance (60) differs (amplitudes and frequencies): the disturbance's
+    table comes from its grid kernel's lane-wise form, every lane at once, and the figures are the
+    scalar engine's; a group whose lanes share it keeps lane 0's table."""
+    from memsgyro_ctrl.compiler import lane_source
+    from memsgyro_ctrl.simulate import structure_diagram
+
+    cd = structure_diagram(paper)
+    di = next(bi for bi, b in enumerate(cd.plan.blocks) if b.name == "dist")
+    src = lane_source(cd)
+    assert f"k{di}_grid_lanes = _get(" in src and f"k{di}_grid_lanes(t0, h, n, P[" in src
+    rng = np.random.default_rng(11)
+    f = 1 + 0.3 * rng.uniform(-1, 1, (40, 3))
+    cfgs = [paper.replace(dist_cos_amp=(20 * a, 10 * b), dist_sin_amp=(30 * b, 20 * a), dist_cos_freq=(30 * c, 40.0),
+                          name=f"d{k}") for k, (a, b, c) in enumerate(f)]
+    cfgs[32:] = [paper] * 8  # the second group of 32 lanes: all the paper's disturbance (lane 0's table)
+    kw = {"T": 0.02, "dt": DT, "record": "metrics", "t_from": 0.01, "mode": mode}
+    lanes = mg.simulate_batch(cfgs, lanes=True, **kw)
+    scalar = mg.simulate_batch(cfgs, **kw)
+    assert lanes.info["lanes"] == 40
+    for b in range(40):
+        _compare(lanes.metrics.iloc[b], scalar.metrics.iloc[b])
+    assert lanes.metrics["steady_std[0]"].nunique() == 33
+
+
 def test_monte_carlo_in_lanes(paper):
     kw = {"T": 0.02, "t_from": 0.01, "chunk_size": 40}
     a = mg.monte_carlo(paper, {"K": 0.05, "Omega_z": 0.2}, n=45, seed=3, lanes=True, **kw)

@@ -12,7 +12,7 @@ import pytest
 
 import memsgyro_ctrl as mg
 from memsgyro_ctrl import batch
-from memsgyro_ctrl.kernels.vmath import lane_form
+from memsgyro_ctrl.kernels.vmath import grid_lane_form, lane_form
 from memsgyro_ctrl.signals import vec
 
 T, DT, T_FROM = 0.03, 1e-4, 0.015
@@ -139,3 +139,64 @@ def test_a_users_lane_form_with_its_lanes_ok(paper):
     g = sum(0.03**k / math.factorial(k) for k in range(12))
     np.testing.assert_allclose(q.output(0.0, [], [0.5, -0.25], params={"n": 12.0, "a": 0.03}), [0.5 * g, -0.25 * g],
                                rtol=1e-15)
+
+
+# ----------------------------------------------------------------------------- a user's grid lane form
+@numba.njit
+def wobble_out(t, x, u, p, y):
+    """A rate of one's own: Omega_z = a + b sin(w t)."""
+    y[0] = p[0] + p[1] * math.sin(p[2] * t)
+
+
+@numba.njit
+def wobble_grid(t0, h, n, p, Y):
+    """wobble_out on the grid t0 + i h by a rotation."""
+    s, c, sh, ch = math.sin(p[2] * t0), math.cos(p[2] * t0), math.sin(p[2] * h), math.cos(p[2] * h)
+    for i in range(n):
+        Y[i, 0] = p[0] + p[1] * s
+        s, c = s * ch + c * sh, c * ch - s * sh
+
+
+@numba.njit(inline="always")
+def _wobble_row(y, a, b, s, c, sh, ch):
+    for l in range(y.shape[0]):
+        y[l] = a[l] + b[l] * s[l]
+        s[l], c[l] = s[l] * ch[l] + c[l] * sh[l], c[l] * ch[l] - s[l] * sh[l]
+
+
+@grid_lane_form(wobble_grid)
+@numba.njit
+def wobble_grid_lanes(t0, h, n, P, Y):
+    """wobble_grid for every scenario at once: P[j, l], Y[i, 0, l]; the same operations."""
+    R = np.empty((4, P.shape[1]))
+    for l in range(P.shape[1]):
+        w = P[2, l]
+        R[0, l], R[1, l], R[2, l], R[3, l] = math.sin(w * t0), math.cos(w * t0), math.sin(w * h), math.cos(w * h)
+    for i in range(n):
+        _wobble_row(Y[i, 0], P[0], P[1], R[0], R[1], R[2], R[3])
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_a_users_grid_lane_form(paper, mode):
+    """A user's block of time alone with a grid kernel and its lane-wise form (one file of the
+    user's code): the lane-wise engine tabulates every scenario's rate at once and gives the scalar
+    engine's figures; python-control runs the block's out kernel."""
+    from memsgyro_ctrl.compiler import lane_source
+    from memsgyro_ctrl.kernels import vmath
+
+    om = mg.kernel_block(wobble_out, inputs=[], outputs=["Omega_z"], params={"wob_a": 0.1, "wob_b": 0.02, "wob_w": 9.0},
+                         grid=wobble_grid, name="wobble")
+    assert vmath.grid_lanes(wobble_grid) is wobble_grid_lanes
+    sys = mg.build_closed_loop(paper, rate=om)
+    cd = mg.compile(sys)
+    wi = next(bi for bi, b in enumerate(cd.plan.blocks) if b.name == "wobble")
+    assert f"k{wi}_grid_lanes(t0, h, n, P[" in lane_source(cd)
+    params = [{"wob_a": 0.1 + 0.002 * k, "wob_b": 0.02 * (1 + k % 3), "wob_w": 5.0 + k} for k in range(6)]
+    kw = {"T": T, "dt": DT, "record": "metrics", "t_from": T_FROM, "params": params, "mode": mode}
+    lanes = mg.simulate_batch(sys, lanes=True, **kw)
+    scalar = mg.simulate_batch(sys, **kw)
+    assert lanes.info["lanes"] == 6
+    for b in range(6):
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=mode == "sampled")
+    assert lanes.metrics["steady_std[0]"].nunique() == 6
+    np.testing.assert_allclose(om.output(0.3, [], []), [0.1 + 0.02 * math.sin(9.0 * 0.3)], rtol=1e-15)

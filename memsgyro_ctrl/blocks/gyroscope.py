@@ -8,7 +8,8 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.plant import disturbance as _xi
-from ..kernels.plant import disturbance_grid, lumped_disturbance, velocity_rate
+from ..kernels.plant import disturbance_grid, disturbance_grid_lanes, lumped_disturbance, velocity_rate
+from ..kernels.vmath import grid_lane_form
 from ..signals import OMEGA_Z, U_Q, X_P, X_V, XI, F, vec
 from ._common import check_choice, toolbox_block
 
@@ -176,6 +177,15 @@ def disturbance_grid_out(t0, h, n, p, Y):
     """``disturbance_out`` on the grid ``t0 + i h`` (i < n), by rotation recurrences."""
     for i in range(2):
         disturbance_grid(t0, h, n, p[_XCA + i], p[_XCF + i], p[_XSA + i], p[_XSF + i], Y, i)
+
+
+@grid_lane_form(disturbance_grid_out)
+@kernel
+def disturbance_grid_lanes_out(t0, h, n, P, Y):
+    """:func:`disturbance_grid_out` for every scenario of a lane group at once (``P[j, l]``,
+    ``Y[i, k, l]``: :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`), bit for bit."""
+    for i in range(2):
+        disturbance_grid_lanes(t0, h, n, P[_XCA + i], P[_XCF + i], P[_XSA + i], P[_XSF + i], Y, i)
 
 
 def disturbance(cfg, name: str = "dist"):

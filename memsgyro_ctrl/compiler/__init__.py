@@ -333,7 +333,10 @@ class _Plan:
         table ``TS`` and copied into every lane of ``TB`` (row by row, the lanes innermost: a copy
         lane by lane, strided by the lanes, cost 33 ns a lane-step of the paper's loop, timed alone), then, for
         each lane with other parameters of the block than lane 0's, its own table, computed into
-        ``TU`` and copied into its lane."""
+        ``TU`` and copied into its lane. A block whose grid kernel has a lane-wise form
+        (:func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`) has it compute every lane's table at once
+        when any lane's parameters differ from lane 0's (the disturbance's of a Monte Carlo run: 24
+        against 12 ns a lane-step of the whole refill, timed alone)."""
         F = []
         for bi in self.time_blocks:
             b = self.blocks[bi]
@@ -346,6 +349,22 @@ class _Plan:
                 return ["for i in range(n):",
                         f"    k{bi}_out(t0 + i * h, P[0:0, 0], P[0:0, 0], P[{p0}:{p1}, {lane}], {dst}[i, {c0}:{c1}])"]
 
+            if _grid_lanes(b) is not None:
+                # lanes with the parameters of lane 0: its table into every lane; else the grid kernel's
+                # lane-wise form (vmath.grid_lane_form), every lane's table at once, the lanes innermost,
+                # into a contiguous (n, outputs, LANES) array copied row by row into TB
+                F += [f"    # {b.name}: lane 0's table into every lane if they all have its parameters, else its",
+                      "    # grid kernel's lane-wise form for every lane at once",
+                      "    same = True", "    for l in range(1, L):", f"        for j in range({p0}, {p1}):",
+                      "            same &= P[j, l] == P[j, 0]", "    if same:"]
+                F += ["        " + line for line in comp("0", "TS")]
+                F += ["        for i in range(n):", f"            for c in range({c0}, {c1}):", "                v = TS[i, c]",
+                      "                for l in range(L):", "                    TB[i, c, l] = v", "    else:",
+                      f"        YL = np.empty((n, {b.noutputs}, L))",
+                      f"        k{bi}_grid_lanes(t0, h, n, P[{p0}:{p1}], YL)",
+                      "        for i in range(n):", f"            for c in range({b.noutputs}):",
+                      f"                copy_row(YL[i, c], TB[i, {c0} + c])"]
+                continue
             F.append(f"    # {b.name}: lane 0's table into every lane (the lanes innermost: contiguous stores), then")
             F.append("    # its own for each lane that has other parameters of the block")
             F += ["    " + line for line in comp("0", "TS")]
@@ -398,6 +417,8 @@ class _Plan:
             for role in ("rhs", "init", "update", "grid", "partial"):
                 if getattr(b, f"{role}_kernel") is not None and not (lanes and role == "init"):
                     L.append(f"k{bi}_{role} = _get({key!r}, {bi}, '{role}{suffix}')")
+            if lanes and _grid_lanes(b) is not None:
+                L.append(f"k{bi}_grid_lanes = _get({key!r}, {bi}, 'grid_lanes')  # every lane at once")
 
         def sl(a, n):
             return f"{a}:{a + n}"
@@ -921,6 +942,13 @@ def compile_interleaved(mod) -> None:
                 llb.set_option("memsgyro_ctrl", "-force-vector-interleave=0")
 
 
+def _grid_lanes(b):
+    """The lane-wise form of block ``b``'s grid kernel (:func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`), or None."""
+    from ..kernels.vmath import grid_lanes
+
+    return None if b.grid_kernel is None else grid_lanes(b.grid_kernel)
+
+
 def lane_module(cd: CompiledDiagram):
     """The lane-wise module of a compiled diagram (``compiler/_lanes.py``), generated, compiled and
     cached on first use: every block's kernels compiled lane-wise, then the lane-wise step."""
@@ -935,6 +963,8 @@ def lane_module(cd: CompiledDiagram):
                     k = getattr(b, f"{role}_kernel")
                     if k is not None:
                         kernels[(bi, f"{role}:lanes")] = lanewise(k)
+                if _grid_lanes(b) is not None:
+                    kernels[(bi, "grid_lanes")] = _grid_lanes(b)
             _registry.add(cd.key, kernels)
             # the file's name also carries vmath's digest: its exp, log and transform of the kernels
             # are compiled into the module without appearing in its text (numba's cache would keep

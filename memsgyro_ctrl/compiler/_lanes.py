@@ -136,7 +136,7 @@ def lane_header(plan) -> list[str]:
     """The lane-wise module's constants: LANES and the workspace's layout (row offsets, sizes)."""
     rows = {"X": "NX1", "X0": "NX1", "K2": "NX1", "K3": "NX1", "K4": "NX1", "XS": "NX1",
             "Y": "NY1", "U": "NU1", "HBUF": "NH1", "XM": "NM1"}
-    L = ["from memsgyro_ctrl.compiler._stack import at, data_pointer", "",
+    L = ["from memsgyro_ctrl.compiler._stack import at, copy_row, data_pointer", "",
          "#: Scenarios per group: the second axis of every lane array, a constant of the code (every row of",
          "#: the workspace is then at a known distance from the next: LLVM needs no test of overlap at run time)",
          f"LANES = {LANES}",

@@ -50,6 +50,13 @@ def stack_copy(src, n):
     return a
 
 
+@numba.njit(inline="always")
+def copy_row(src, dst):
+    """``dst[:] = src`` for two contiguous rows of the same length (a loop LLVM vectorises)."""
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
 @intrinsic
 def data_pointer(typingctx, arr):
     """The data pointer of a float64 array (for the lane-wise module's workspace, valid while the

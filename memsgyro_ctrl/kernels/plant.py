@@ -4,27 +4,58 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ._jit import kernel
+from .reference import rotate, rotation
+
+
+@kernel
+def disturbance_of(cos_amp, c, sin_amp, s):
+    """(60) from its two sinusoids, ``c = cos(w t)`` and ``s = sin(v t)``: ``a c + b s``."""
+    return cos_amp * c + sin_amp * s
 
 
 @kernel
 def disturbance(t, cos_amp, cos_freq, sin_amp, sin_freq):
     """External disturbance of one axis, (60): ``a cos(w t) + b sin(v t)``."""
-    return cos_amp * math.cos(cos_freq * t) + sin_amp * math.sin(sin_freq * t)
+    return disturbance_of(cos_amp, math.cos(cos_freq * t), sin_amp, math.sin(sin_freq * t))
 
 
 @kernel
 def disturbance_grid(t0, h, n, cos_amp, cos_freq, sin_amp, sin_freq, Y, col):
     """(60) of one axis on the grid ``t0 + i h``, i < n, into ``Y[i, col]``: both sinusoids by
     rotation recurrences from ``t0``. Within rounding of :func:`disturbance`."""
-    sa, ca = math.sin(cos_freq * t0), math.cos(cos_freq * t0)
-    sah, cah = math.sin(cos_freq * h), math.cos(cos_freq * h)
-    sb, cb = math.sin(sin_freq * t0), math.cos(sin_freq * t0)
-    sbh, cbh = math.sin(sin_freq * h), math.cos(sin_freq * h)
+    sa, ca, sah, cah = rotation(cos_freq, t0, h)
+    sb, cb, sbh, cbh = rotation(sin_freq, t0, h)
     for i in range(n):
-        Y[i, col] = cos_amp * ca + sin_amp * sb
-        sa, ca = sa * cah + ca * sah, ca * cah - sa * sah
-        sb, cb = sb * cbh + cb * sbh, cb * cbh - sb * sbh
+        Y[i, col] = disturbance_of(cos_amp, ca, sin_amp, sb)
+        sa, ca = rotate(sa, ca, sah, cah)
+        sb, cb = rotate(sb, cb, sbh, cbh)
+
+
+@kernel
+def disturbance_grid_lanes(t0, h, n, cos_amp, cos_freq, sin_amp, sin_freq, Y, col):
+    """:func:`disturbance_grid` for L scenarios at once, the scenarios innermost: ``cos_amp`` ...
+    are their parameters (length L), ``Y[i, col, l]`` scenario l's (60) at ``t0 + i h``. The same
+    operations in the same order, scenario by scenario: the same numbers, bit for bit."""
+    L = cos_amp.shape[0]
+    R = np.empty((8, L))  # the two rotations of each scenario: sin, cos and their steps
+    for l in range(L):
+        R[0, l], R[1, l], R[2, l], R[3, l] = rotation(cos_freq[l], t0, h)
+        R[4, l], R[5, l], R[6, l], R[7, l] = rotation(sin_freq[l], t0, h)
+    for i in range(n):
+        _disturbance_row(Y[i, col], cos_amp, sin_amp, R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7])
+
+
+@kernel(inline=True)
+def _disturbance_row(y, a, b, sa, ca, sah, cah, sb, cb, sbh, cbh):
+    """One row of :func:`disturbance_grid_lanes` (a loop over the scenarios alone, for LLVM to
+    vectorise): ``y[l]`` and one step of both rotations of each scenario."""
+    for l in range(y.shape[0]):
+        y[l] = disturbance_of(a[l], ca[l], b[l], sb[l])
+        sa[l], ca[l] = rotate(sa[l], ca[l], sah[l], cah[l])
+        sb[l], cb[l] = rotate(sb[l], cb[l], sbh[l], cbh[l])
 
 
 @kernel

@@ -12,6 +12,8 @@ take about twice the library's time (32 against 14 ns for ``exp``, measured).
 A kernel can also name a *lane form* of itself (:func:`lane_form`): the same equation in a form
 without loops of varying length, which the lane-wise compilation substitutes wherever the kernel is
 called (the grid sum of the basis (11), whose walk from the peak has a length that depends on x).
+A block of time alone can name a lane-wise form of its ``grid`` kernel (:func:`grid_lane_form`):
+the table of all the scenarios at once, the scenarios innermost (the disturbance's rotations).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
-__all__ = ["lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
+__all__ = ["grid_lane_form", "lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
 
 _JIT = {"inline": "always", "error_model": "numpy", "cache": True, "nogil": True}
 
@@ -124,6 +126,7 @@ _VMATH.log = vlog
 _LANE_FORMS: dict = {}
 _INTERLEAVE: dict = {}
 _LANEWISE: dict = {}
+_GRID_LANE_FORMS: dict = {}
 
 
 def lane_form(of, interleave: int = 1):
@@ -152,6 +155,35 @@ def lane_form(of, interleave: int = 1):
         _INTERLEAVE[getattr(fn, "py_func", fn)] = interleave
         return fn
     return register
+
+
+def grid_lane_form(of):
+    """Decorator: the kernel it decorates is the lane-wise form of the ``grid`` kernel ``of``.
+
+    ``of(t0, h, n, p, Y)`` writes one scenario's outputs at ``t0 + i h`` into ``Y[i, k]``; its
+    lane-wise form ``form(t0, h, n, P, Y)`` writes those of every scenario of a group at once:
+    ``P[j, l]`` is parameter ``j`` of scenario ``l`` (the block's ``p``, one column a scenario) and
+    ``Y[i, k, l]`` output ``k`` at ``t0 + i h`` of scenario ``l``, both C-contiguous. Without one,
+    the lane-wise engine calls ``of`` once for each scenario whose parameters differ from the
+    first's (a Monte Carlo run that varies the disturbance: every one). With one, it calls the form
+    once a group, for every scenario.
+
+    The form must give ``of``'s numbers bit for bit, scenario by scenario (the same operations in
+    the same order; the scalar engine tabulates with ``of``), and for LLVM to vectorise it, its
+    loop over the scenarios must be the innermost, over rows of ``Y`` and ``P`` (``Y[i, k]``,
+    ``P[j]``: contiguous), in a kernel of its own (``kernel(inline=True)``: a variable assigned in
+    the body of a loop, even one used only there, keeps LLVM from vectorising it). The
+    disturbance's form, ``blocks/gyroscope.py: disturbance_grid_lanes``, is an example.
+    """
+    def register(fn):
+        _GRID_LANE_FORMS[getattr(of, "py_func", of)] = fn
+        return fn
+    return register
+
+
+def grid_lanes(kernel):
+    """The lane-wise form of the ``grid`` kernel ``kernel`` (:func:`grid_lane_form`), or None."""
+    return _GRID_LANE_FORMS.get(getattr(kernel, "py_func", kernel))
 
 
 def lane_interleave(kernel) -> int:
