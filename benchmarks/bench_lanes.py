@@ -5,7 +5,9 @@ Run: ``python benchmarks/bench_lanes.py``
 The lane-wise module of the paper's loop (``compiler/_lanes.py``, 32 scenarios at once):
 
 1. each of its lane functions (a block's part of an evaluation, one loop over the lanes) called
-   2,000 times on the workspace at t = 0, and the two evaluations and the check, in ns a lane;
+   2,000 times on the workspace at t = 0, and the two evaluations and the check, in ns a lane; the
+   refill of the time table (one chunk of CH steps), all lanes with the preset's parameters and each
+   lane with a disturbance of its own (a Monte Carlo run's), in ns a lane-step;
 2. one group of 32 copies of the preset run for the 1 s study (10,000 steps) by copies of the
    generated module with parts taken out (the estimator at the inner stages, the inner
    evaluations, both evaluations, the time table's refill), in ns a lane-step, interleaved: what
@@ -44,7 +46,9 @@ STEPS = 10_000
 def _timers(lm, names):
     """numba loops calling each lane function R times (compiled against the module's globals)."""
     src = ["import numba", "import numpy as np", "", "@numba.njit", "def fill(P, TB, TS, TU):",
-           "    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)"]
+           "    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)", "", "@numba.njit",
+           "def fill_n(P, TB, TS, TU, R):", "    for r in range(R):",
+           "        fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)"]
     for n in names:
         call = {"evaluate_inner": f"{n}(0.0, Wp, Pp, TBp, ti, uext, True)",
                 "ok": "ok(Wp, 1e9, lo, hi, OK)"}.get(n, f"{n}(0.0, Wp, Pp, TBp, ti, uext)")
@@ -117,6 +121,17 @@ def main() -> int:
         best = min(_timed(f, W, P, TB, uext, OK, lo, hi, R) for _ in range(7))
         m = re.search(rf"    # ([^\n]*)\n    {n}\(", text)
         print(f"   {n:16s} {best / R / L * 1e9:7.2f}   {m.group(1) if m else ''}")
+
+    print("\n-- the time table's refill alone (one chunk, best of 7 runs of 50), ns a lane-step")
+    for label, cfgs in (("every lane the preset's", [cfg] * L),
+                        ("each lane its own disturbance", [cfg.replace(dist_cos_amp=(20.0 + 0.1 * k, 10.0))
+                                                           for k in range(L)])):
+        Pc, _, _ = pack_batch(cd, cfgs)
+        Pl = np.zeros((2 * lm.NP1, L))
+        Pl[:lm.NP1] = Pc.T
+        g["fill_n"](Pl, TB, TS, TU, 1)
+        best = min(_timed(g["fill_n"], Pl, TB, TS, TU, 50) for _ in range(7))
+        print(f"   {label:32s} {best / 50 / L / lm.CH * 1e9:7.2f}")
 
     print(f"\n-- parts taken out of a copy of the module (one group of {L}, {STEPS} steps, best of 5), ns a lane-step")
     src = lane_source(cd)
