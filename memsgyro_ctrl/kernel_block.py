@@ -521,13 +521,21 @@ class KernelBlock(ct.NonlinearIOSystem):
         """``(output indices, lo, hi)`` of the limited outputs for the parameter vector ``p``."""
         if self.limits is None:
             return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        key = np.asarray(p, dtype=float).tobytes()
+        last = getattr(self, "_limits_last", None)
+        if last is not None and last[0] == key:  # a batch's scenarios that share the block's p
+            return last[1]
         lim = self.limits(p)
         idx, lo, hi = [], [], []
         for name, (a, b) in lim.items():
             idx.append(self.output_index[name])
             lo.append(float(a))
             hi.append(float(b))
-        return np.array(idx, np.int64), np.array(lo), np.array(hi)
+        out = (np.array(idx, np.int64), np.array(lo), np.array(hi))
+        for a in out:
+            a.setflags(write=False)
+        self._limits_last = (key, out)
+        return out
 
     def __repr__(self):
         return (f"<KernelBlock {self.name!r} ({self.kind}): {self.ninputs} inputs, {self.noutputs} outputs, "
