@@ -523,8 +523,8 @@ class KernelBlock(ct.NonlinearIOSystem):
             return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
         key = np.asarray(p, dtype=float).tobytes()
         last = getattr(self, "_limits_last", None)
-        if last is not None and last[0] == key:  # a batch's scenarios that share the block's p
-            return last[1]
+        if last is not None and last[0] is self.limits and last[1] == key:  # scenarios that share the block's p
+            return last[2]
         lim = self.limits(p)
         idx, lo, hi = [], [], []
         for name, (a, b) in lim.items():
@@ -534,7 +534,7 @@ class KernelBlock(ct.NonlinearIOSystem):
         out = (np.array(idx, np.int64), np.array(lo), np.array(hi))
         for a in out:
             a.setflags(write=False)
-        self._limits_last = (key, out)
+        self._limits_last = (self.limits, key, out)
         return out
 
     def __repr__(self):
