@@ -45,10 +45,11 @@ STEPS = 10_000
 
 def _timers(lm, names):
     """numba loops calling each lane function R times (compiled against the module's globals)."""
-    src = ["import numba", "import numpy as np", "", "@numba.njit", "def fill(P, TB, TS, TU):",
-           "    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)", "", "@numba.njit",
-           "def fill_n(P, TB, TS, TU, R):", "    for r in range(R):",
-           "        fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU)"]
+    sh = ", SH" if hasattr(lm, "TB_SIZE") else ""  # the flags of shared columns (modules since they have them)
+    src = ["import numba", "import numpy as np", "", "@numba.njit", "def fill(P, TB, TS, TU, SH):",
+           f"    fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU{sh})", "", "@numba.njit",
+           "def fill_n(P, TB, TS, TU, SH, R):", "    for r in range(R):",
+           f"        fill_time(0.0, 0.5e-4, 2 * CH + 1, P, TB, LANES, TS, TU{sh})"]
     for n in names:
         call = {"evaluate_inner": f"{n}(0.0, Wp, Pp, TBp, ti, uext, True)",
                 "ok": "ok(Wp, 1e9, lo, hi, OK)"}.get(n, f"{n}(0.0, Wp, Pp, TBp, ti, uext)")
@@ -60,6 +61,19 @@ def _timers(lm, names):
     g = dict(vars(lm))
     exec("\n".join(src), g)  # noqa: S102 (the benchmark's own generated text)
     return g
+
+
+def _tables(lm):
+    """The time table's arrays ``TB, TS, TU, SH``: one buffer for TB, TS and the flags SH, as the
+    module's loops allocate it (``lane_header``), or, for a module from before the flags, three
+    arrays (SH then unused)."""
+    L, rows = lm.LANES, 2 * lm.CH + 1
+    if hasattr(lm, "TB_SIZE"):
+        buf = np.zeros(lm.TB_SIZE + lm.TS_SIZE + lm.NT1)
+        TB = buf[:lm.TB_SIZE].reshape(rows, lm.NT1, L)
+        TS = buf[lm.TB_SIZE:lm.TB_SIZE + lm.TS_SIZE].reshape(rows, lm.NT1)
+        return TB, TS, np.zeros((rows, lm.NT1)), buf[lm.TB_SIZE + lm.TS_SIZE:]
+    return np.zeros((rows, lm.NT1, L)), np.zeros((rows, lm.NT1)), np.zeros((rows, lm.NT1)), np.zeros(lm.NT1)
 
 
 def _copy(src: str, name: str, d: str):
@@ -99,9 +113,7 @@ def main() -> int:
     P = np.zeros((2 * lm.NP1, L))
     P[:lm.NP1] = P1[0][:, None]
     P[lm.NP1:] = np.ascontiguousarray(P[:lm.NP1].T).reshape(lm.NP1, L)
-    TB = np.zeros((2 * lm.CH + 1, lm.NT1, L))
-    TS = np.zeros((2 * lm.CH + 1, lm.NT1))
-    TU = TS.copy()
+    TB, TS, TU, SH = _tables(lm)
     for j in range(lm.NX):
         W[lm.R_X + j] = W[lm.R_XS + j] = X01[0, j]
     uext = np.zeros(max(cd.ninputs, 1))
@@ -110,7 +122,7 @@ def main() -> int:
     names = sorted((n for n in dir(lm) if re.fullmatch(r"lanes_\d+", n)), key=lambda s: int(s[6:]))
     names += ["evaluate_first", "evaluate_inner", "ok"]
     g = _timers(lm, names)
-    g["fill"](P, TB, TS, TU)
+    g["fill"](P, TB, TS, TU, SH)
     g["t_evaluate_first"](W, P, TB, uext, OK, lo, hi, 1)
     with open(lm.__file__, encoding="utf-8") as fh:
         text = fh.read()
@@ -129,8 +141,8 @@ def main() -> int:
         Pc, _, _ = pack_batch(cd, cfgs)
         Pl = np.zeros((2 * lm.NP1, L))
         Pl[:lm.NP1] = Pc.T
-        g["fill_n"](Pl, TB, TS, TU, 1)
-        best = min(_timed(g["fill_n"], Pl, TB, TS, TU, 50) for _ in range(7))
+        g["fill_n"](Pl, TB, TS, TU, SH, 1)
+        best = min(_timed(g["fill_n"], Pl, TB, TS, TU, SH, 50) for _ in range(7))
         print(f"   {label:32s} {best / 50 / L / lm.CH * 1e9:7.2f}")
 
     print(f"\n-- parts taken out of a copy of the module (one group of {L}, {STEPS} steps, best of 5), ns a lane-step")

@@ -330,13 +330,14 @@ class _Plan:
 
     def _lane_fill_time(self) -> list[str]:
         """The body of the lane-wise ``fill_time``: each block of time alone for lane 0 into the
-        table ``TS`` and copied into every lane of ``TB`` (row by row, the lanes innermost: a copy
-        lane by lane, strided by the lanes, cost 33 ns a lane-step of the paper's loop, timed alone), then, for
-        each lane with other parameters of the block than lane 0's, its own table, computed into
-        ``TU`` and copied into its lane. A block whose grid kernel has a lane-wise form
-        (:func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`) has it compute every lane's table at once
-        when any lane's parameters differ from lane 0's (the disturbance's of a Monte Carlo run: 24
-        against 12 ns a lane-step of the whole refill, timed alone)."""
+        table ``TS``; if every lane has lane 0's parameters of the block, its columns of ``SH`` say so
+        (1.0) and the lanes read ``TS`` (``shared``), else (0.0) every lane's table is written into
+        ``TB``: by the grid kernel's lane-wise form for all the lanes at once if it has one
+        (:func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`; the disturbance's of a Monte Carlo run:
+        24 against 12 ns a lane-step of the whole refill, timed alone), else lane by lane, ``TS`` for
+        a lane with lane 0's parameters and its own table (into ``TU``) for the others. (Copying
+        lane 0's table into every lane of ``TB``, the time table's 790 kB a chunk of a group, cost
+        9 ns a lane-step.)"""
         F = []
         for bi in self.time_blocks:
             b = self.blocks[bi]
@@ -349,32 +350,24 @@ class _Plan:
                 return ["for i in range(n):",
                         f"    k{bi}_out(t0 + i * h, P[0:0, 0], P[0:0, 0], P[{p0}:{p1}, {lane}], {dst}[i, {c0}:{c1}])"]
 
+            F.append(f"    # {b.name}: lane 0's table; the others' where a lane has other parameters of the block")
+            F += ["    " + line for line in comp("0", "TS")]
+            F += ["    same = True", "    for l in range(1, L):", f"        for j in range({p0}, {p1}):",
+                  "            same &= P[j, l] == P[j, 0]", f"    for c in range({c0}, {c1}):",
+                  "        SH[c] = 1.0 if same else 0.0", "    if not same:"]
             if _grid_lanes(b) is not None:
-                # lanes with the parameters of lane 0: its table into every lane; else the grid kernel's
-                # lane-wise form (vmath.grid_lane_form), every lane's table at once, the lanes innermost,
-                # into a contiguous (n, outputs, LANES) array copied row by row into TB
-                F += [f"    # {b.name}: lane 0's table into every lane if they all have its parameters, else its",
-                      "    # grid kernel's lane-wise form for every lane at once",
-                      "    same = True", "    for l in range(1, L):", f"        for j in range({p0}, {p1}):",
-                      "            same &= P[j, l] == P[j, 0]", "    if same:"]
-                F += ["        " + line for line in comp("0", "TS")]
-                F += ["        for i in range(n):", f"            for c in range({c0}, {c1}):", "                v = TS[i, c]",
-                      "                for l in range(L):", "                    TB[i, c, l] = v", "    else:",
-                      f"        YL = np.empty((n, {b.noutputs}, L))",
-                      f"        k{bi}_grid_lanes(t0, h, n, P[{p0}:{p1}], YL)",
+                F += [f"        YL = np.empty((n, {b.noutputs}, L))",
+                      f"        k{bi}_grid_lanes(t0, h, n, P[{p0}:{p1}], YL)  # every lane at once",
                       "        for i in range(n):", f"            for c in range({b.noutputs}):",
                       f"                copy_row(YL[i, c], TB[i, {c0} + c])"]
                 continue
-            F.append(f"    # {b.name}: lane 0's table into every lane (the lanes innermost: contiguous stores), then")
-            F.append("    # its own for each lane that has other parameters of the block")
-            F += ["    " + line for line in comp("0", "TS")]
-            F += ["    for i in range(n):", f"        for c in range({c0}, {c1}):", "            v = TS[i, c]",
-                  "            for l in range(L):", "                TB[i, c, l] = v"]
-            F += ["    for l in range(1, L):", "        same = True", f"        for j in range({p0}, {p1}):",
-                  "            same &= P[j, l] == P[j, 0]", "        if not same:"]
-            F += ["            " + line for line in comp("l", "TU")]
-            F += ["            for i in range(n):", f"                for c in range({c0}, {c1}):",
-                  "                    TB[i, c, l] = TU[i, c]"]
+            F += ["        for l in range(L):", "            own = False", f"            for j in range({p0}, {p1}):",
+                  "                own |= P[j, l] != P[j, 0]", "            if own:"]
+            F += ["                " + line for line in comp("l", "TU")]
+            F += ["                for i in range(n):", f"                    for c in range({c0}, {c1}):",
+                  "                        TB[i, c, l] = TU[i, c]", "            else:",
+                  "                for i in range(n):", f"                    for c in range({c0}, {c1}):",
+                  "                        TB[i, c, l] = TS[i, c]"]
         return F
 
     def key(self) -> str:
@@ -469,6 +462,10 @@ class _Plan:
                 if bi in self.t_col and variant != "direct":  # a block of time alone: its row of the table
                     c0, y0 = self.t_col[bi], self.y_off[bi]
                     body = [f"Y[{y0 + j}] = TB[ti, {c0 + j}]" for j in range(b.noutputs)]
+                    if lanes:  # lane 0's row for every lane where fill_time found no lane of other parameters
+                        body = ([f"if shared(TBp, {c0}):"] + [f"    Y[{y0 + j}] = TS[ti, {c0 + j}]"
+                                                             for j in range(b.noutputs)]
+                                + ["else:"] + ["    " + line for line in body])
                 gathered[bi] |= set(b.feedthrough)
                 if variant != "inner":
                     E.append(f"    # {b.name} ({b.kind})")
@@ -584,7 +581,7 @@ class _Plan:
                 F += [f"    for i in range(n):  # {b.name}: out at each time",
                       f"        k{bi}_out(t0 + i * h, P[0:0], P[0:0], {psl}, TB[i, {tsl}])"]
         if lanes:
-            L[-1] = L[-1].replace("(t0, h, n, P, TB, L):", "(t0, h, n, P, TB, L, TS, TU):")
+            L[-1] = L[-1].replace("(t0, h, n, P, TB, L):", "(t0, h, n, P, TB, L, TS, TU, SH):")
             F = self._lane_fill_time()
         L += F or ["    pass"]
         if lanes:

@@ -97,7 +97,8 @@ class LaneCode:
         if {int(b) for t in stmts for b in re.findall(r"\bk(\d+)_", t)} & self.rows_p:
             body = [re.sub(r"\bP\[([^\[\]]*), l\]", r"PT[l, \1]", t) for t in body]
         used = sorted({m.group(1) for t in body for m in _LANE_ARRAYS.finditer(t)} |
-                      ({"PT"} if any("PT[" in t for t in body) else set()))
+                      ({"PT"} if any("PT[" in t for t in body) else set()) |
+                      ({"TS"} if any(re.search(r"\bTS\[", t) for t in body) else set()))
         head = []
         for name in used:
             if name == "P":
@@ -106,6 +107,8 @@ class LaneCode:
                 head.append("    PT = numba.carray(at(Pp, NP1 * LANES), (LANES, NP1))")
             elif name == "TB":
                 head.append("    TB = numba.carray(TBp, (2 * CH + 1, NT1, LANES))")
+            elif name == "TS":  # lane 0's table, which every lane reads where fill_time flagged it shared
+                head.append("    TS = numba.carray(at(TBp, TB_SIZE), (2 * CH + 1, NT1))")
             elif name == "x":  # the stage state, or the state at a sample instant
                 head.append(f"    x = numba.carray(at(Wp, OFF_{bind['x']}), (ROWS_X, LANES))")
             elif name == "dx":
@@ -147,7 +150,15 @@ def lane_header(plan) -> list[str]:
         L.append(f"R_{name} = " + (" + ".join(r) if r else "0"))
         L.append(f"OFF_{name} = R_{name} * LANES")
         r.append(f"ROWS_{name}")
-    L += ["NWROWS = " + " + ".join(r), ""]
+    L += ["NWROWS = " + " + ".join(r), "",
+          "# the time table's buffer: the lanes' own tables TB (rows, NT1, LANES), lane 0's TS (rows, NT1), and",
+          "# per column SH, 1.0 where every lane has lane 0's table (then the lanes read TS, and TB is not written)",
+          "TB_SIZE = (2 * CH + 1) * NT1 * LANES", "TS_SIZE = (2 * CH + 1) * NT1", "",
+          "",
+          '@numba.njit(inline="always", **_JIT)',
+          "def shared(TBp, c):",
+          '    """Whether column c of the time table is lane 0\'s for every lane (fill_time\'s flag SH)."""',
+          "    return numba.carray(at(TBp, TB_SIZE + TS_SIZE), NT1)[c] != 0.0", ""]
     return L
 
 
@@ -227,8 +238,12 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
     nm = mon_idx.shape[0]
     W = np.zeros((NWROWS, LANES))
     P = np.empty((2 * NP1, LANES))  # the parameters (NP1, LANES), then the same transposed, PT (LANES, NP1)
-    TB = np.zeros((2 * CH + 1, NT1, LANES))
-    TS = np.zeros((2 * CH + 1, NT1))
+    TBUF = np.zeros(TB_SIZE + TS_SIZE + NT1)  # the time table: TB, TS and the flags SH (lane_header)
+    # views of the buffer, not arrays made from its pointer: a view holds the buffer, which the loop
+    # then keeps to its end (with only the pointer used, numba would free it after data_pointer)
+    TB = TBUF[:TB_SIZE].reshape((2 * CH + 1, NT1, LANES))
+    TS = TBUF[TB_SIZE:TB_SIZE + TS_SIZE].reshape((2 * CH + 1, NT1))
+    SH = TBUF[TB_SIZE + TS_SIZE:]
     TU = np.zeros((2 * CH + 1, NT1))
     Wp = data_pointer(W)
     Pp = data_pointer(P)
@@ -279,7 +294,7 @@ def run_lanes_metrics(X0, P_in, uext, t0, dt, n_steps, t_from, bound, sampled, m
         t = t0 + k * dt
         ti = 2 * (k % CH)
         if NT > 0 and k % CH == 0:
-            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB, LANES, TS, TU)
+            fill_time(t, 0.5 * dt, min(2 * CH, 2 * (n_steps - k)) + 1, P, TB, LANES, TS, TU, SH)
         for i in range(nx):  # every evaluation reads the stage state XS
             xs[i] = xa[i]
         evaluate_first(t, Wp, Pp, TBp, ti, uext)
