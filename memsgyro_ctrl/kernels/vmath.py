@@ -31,7 +31,7 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
-__all__ = ["grid_lane_form", "lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
+__all__ = ["grid_lane_form", "grid_lanes", "lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
 
 _JIT = {"inline": "always", "error_model": "numpy", "cache": True, "nogil": True}
 
