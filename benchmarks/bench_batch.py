@@ -9,7 +9,8 @@ thread (``parallel=False``); then the wall time against T at B = 100 and against
 then B = 1000 in both modes against the single-thread throughput of the hand-written loop
 (``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous), and beside
 it ``simulate_batch(lanes=True)``, the lane-wise engine (``compiler/_lanes.py``: 32 scenarios at
-once, SIMD across them), with how far its figures are from the scalar engine's, and the lane-wise
+once, SIMD across them), with how far its figures are from the scalar engine's and its speed-up
+from one thread to numba's threads, and the lane-wise
 reference ``_lanes.py`` (the paper's loop typed out with the scenarios innermost); last, a
 Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
 10,000; 0 skips it), in the sampled mode, in the scalar engine and with ``lanes=True``.
@@ -157,6 +158,9 @@ def main() -> int:
         worst, differ = _agreement(*kept)
         print(f"      lanes=True against the scalar engine on the 1000: figures within {worst:.1e} relative; "
               f"transmissions differ in {differ} of the 1000 scenarios")
+        wl1 = _wall(_cfgs(1000), 1.0, False, 1, mode, lanes=True)
+        print(f"      lanes=True on one thread (parallel=False): {1000 / wl1:7.1f} scenario-s/s; thread speed-up "
+              f"{wl1 / wl:4.2f}")
         _lanes_against(cfg, cd, s, thr_base, thr)
     runs = int(sys.argv[sys.argv.index("--mc-runs") + 1]) if "--mc-runs" in sys.argv else 10000
     if runs:
