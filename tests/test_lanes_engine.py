@@ -103,8 +103,9 @@ def test_scenarios_outside_the_lane_forms_run_in_the_scalar_engine(paper):
 @pytest.mark.parametrize("mode", ["sampled", "continuous"])
 def test_scenarios_with_their_own_disturbance(paper, mode):
     """Scenarios whose disturbance (60) differs (amplitudes and frequencies): the disturbance's
-    table comes from its grid kernel's lane-wise form, every lane at once, and the figures are the
-    scalar engine's; a group whose lanes share it keeps lane 0's table."""
+    table comes from its grid kernel's lane-wise form, every lane at once; some with a reference or a
+    funnel of their own (those lanes' tables one by one); a group whose lanes share them all reads
+    lane 0's tables. The figures are the scalar engine's."""
     from memsgyro_ctrl.compiler import lane_source
     from memsgyro_ctrl.simulate import structure_diagram
 
@@ -117,6 +118,12 @@ def test_scenarios_with_their_own_disturbance(paper, mode):
     cfgs = [paper.replace(dist_cos_amp=(20 * a, 10 * b), dist_sin_amp=(30 * b, 20 * a), dist_cos_freq=(30 * c, 40.0),
                           name=f"d{k}") for k, (a, b, c) in enumerate(f)]
     cfgs[32:] = [paper] * 8  # the second group of 32 lanes: all the paper's disturbance (lane 0's table)
+    # and in the first group, five lanes with a reference of their own (its grid kernel has no lane-wise
+    # form: those lanes' tables one by one, the others lane 0's) and three with another funnel rate
+    for k in (3, 4, 9, 17, 30):
+        cfgs[k] = cfgs[k].replace(ref_amp=(1.0 + 0.01 * k, 0.0), ref_freq=(4.17 - 0.01 * k, 4.17))
+    for k in (5, 6, 7):
+        cfgs[k] = cfgs[k].replace(l=(4.0 + 0.1 * k, 4.0))
     kw = {"T": 0.02, "dt": DT, "record": "metrics", "t_from": 0.01, "mode": mode}
     lanes = mg.simulate_batch(cfgs, lanes=True, **kw)
     scalar = mg.simulate_batch(cfgs, **kw)
