@@ -217,3 +217,30 @@ def test_a_lane_forms_interleave_count_reaches_the_kernels_that_call_it():
         with pytest.raises(mg.ValidationError) as err:
             vmath.lane_form(_hsq, interleave=bad)
         assert err.value.parameter == "interleave"
+
+
+def test_grid_lane_form_refuses_what_is_not_a_grid_kernel_and_its_form():
+    import memsgyro_ctrl as mg
+    from memsgyro_ctrl.kernels import vmath
+
+    @numba.njit
+    def grid(t0, h, n, p, Y):
+        for i in range(n):
+            Y[i, 0] = p[0]
+
+    def plain(t0, h, n, P, Y):  # not compiled
+        pass
+
+    @numba.njit
+    def three(t0, h, n):
+        pass
+
+    for of in (plain, three, 1.5):
+        with pytest.raises(mg.ValidationError) as err:
+            vmath.grid_lane_form(of)
+        assert err.value.parameter == "grid_lane_form(of)"
+    for form in (plain, three):
+        with pytest.raises(mg.ValidationError) as err:
+            vmath.grid_lane_form(grid)(form)
+        assert err.value.parameter == "grid_lane_form" and "numba.njit" in str(err.value)
+    assert vmath.grid_lanes(grid) is None  # nothing registered by the refusals

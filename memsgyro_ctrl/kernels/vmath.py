@@ -175,8 +175,24 @@ def grid_lane_form(of):
     the body of a loop, even one used only there, keeps LLVM from vectorising it). The
     disturbance's form, ``blocks/gyroscope.py: disturbance_grid_lanes``, is an example.
     """
+    from ..errors import ValidationError
+
+    def five_args(f) -> bool:
+        try:
+            return len(inspect.signature(f.py_func).parameters) == 5
+        except (TypeError, ValueError):
+            return False
+
+    if not (isinstance(of, CPUDispatcher) and five_args(of)):
+        raise ValidationError("grid_lane_form(of)", getattr(of, "py_func", of),
+                              "a block's grid kernel: a numba-compiled function grid(t0, h, n, p, Y)")
+
     def register(fn):
-        _GRID_LANE_FORMS[getattr(of, "py_func", of)] = fn
+        if not (isinstance(fn, CPUDispatcher) and five_args(fn)):
+            raise ValidationError("grid_lane_form", getattr(fn, "py_func", fn),
+                                  "a numba-compiled function form(t0, h, n, P, Y) (decorate it with @numba.njit "
+                                  "under @grid_lane_form)")
+        _GRID_LANE_FORMS[of.py_func] = fn
         return fn
     return register
 
