@@ -163,6 +163,36 @@ def test_montecarlo_command_in_lanes(tmp_path, capsys):
     np.testing.assert_allclose(a["steady_std[1]"], b["steady_std[1]"], rtol=1e-9)
 
 
+def test_a_sweep_in_lanes(paper, tmp_path, capsys):
+    """``mg.sweep(..., lanes=True)`` and ``memsgyro sweep --lanes``: the quantizer's trade-off in the
+    lane-wise engine (every point its own table of levels), the scalar engine's figures."""
+    import pandas as pd
+
+    from memsgyro_ctrl.cli import main
+
+    grid = {"level_ratio": [0.7, 0.8, 0.85, 0.9], "u_min": [0.1, 0.25, 0.5, 1.0, 2.0]}
+    kw = {"T": 0.02, "t_from": 0.01, "chunk_size": 64, "progress": False}
+    a = mg.sweep(paper, grid, lanes=True, **kw)
+    b = mg.sweep(paper, grid, **kw)
+    assert a.info["lanes"] is True and b.info["lanes"] is False
+    assert list(a.table["status"]) == list(b.table["status"])
+    for col in ("transmissions[0]", "transmissions[1]"):
+        assert (a.table[col] == b.table[col]).all()
+    np.testing.assert_allclose(a.table["steady_std[0]"], b.table["steady_std[0]"], rtol=1e-9)
+    assert a.table["transmissions[0]"].nunique() > 5
+    with pytest.raises(mg.ValidationError) as err:
+        mg.sweep(paper, grid, lanes="yes", **kw)
+    assert err.value.parameter == "lanes"
+    argv = ["sweep", "--grid", "level_ratio=0.8,0.9", "--grid", "u_min=0.25,0.5", "--T", "0.02", "--t-from", "0.01",
+            "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "lanes"), "--lanes", "--chunk-size", "64"]) == 0
+    assert main([*argv, "--out", str(tmp_path / "scalar")]) == 0
+    capsys.readouterr()
+    x, y = (pd.read_csv(tmp_path / d / "sweep.csv") for d in ("lanes", "scalar"))
+    assert (x["transmissions[1]"] == y["transmissions[1]"]).all() and len(x) == 4
+    np.testing.assert_allclose(x["steady_max[1]"], y["steady_max[1]"], rtol=1e-9)
+
+
 @pytest.mark.parametrize(("kw", "name"), [({"lanes": "yes"}, "lanes"), ({"lanes": True, "record": "full"}, "lanes")])
 def test_bad_lane_arguments(paper, kw, name):
     kw = {"record": "metrics", **kw}

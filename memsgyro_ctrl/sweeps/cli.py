@@ -106,7 +106,11 @@ def add_parser(subparsers) -> None:
     p.add_argument("--grid", action="append", default=None, metavar="NAME=VALUES", type=str,
                    help="a swept name and its values: level_ratio=0.8,0.9 | u_min=0.1:1:4 | tau=[[0.005,0.005]]")
     p.add_argument("--chunk-size", type=whole(1, 100_000), default=16,
-                   help="points per compiled batch call (default 16)")
+                   help="points per compiled batch call (default 16; with --lanes, 256 is better)")
+    p.add_argument("--lanes", action="store_true",
+                   help="run each chunk in the lane-wise engine (SIMD across points: faster for chunks of 32 or "
+                        "more, after a compile of about 40 s the first time on a machine; the same figures to "
+                        "rounding)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on the dask.distributed scheduler at ADDRESS (e.g. tcp://host:8786)")
     p.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="S",
@@ -246,7 +250,8 @@ def _run_sweep(args) -> int:
         try:
             res = mg.sweep(cfg, grid, path, T=args.T, dt=args.dt, mode=args.mode, controller=args.controller,
                            estimator=args.estimator, quantizer=q, t_from=_t_from(args), chunk_size=args.chunk_size,
-                           client=client, resume=args.resume, overwrite=args.force, progress=not args.no_progress)
+                           client=client, resume=args.resume, overwrite=args.force, progress=not args.no_progress,
+                           lanes=args.lanes)
             names = res.names
             png = os.path.join(args.out, "pareto.png")
             res.plot_pareto(png)

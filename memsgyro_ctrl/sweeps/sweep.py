@@ -182,13 +182,13 @@ def run_chunk(payload: dict) -> list[tuple[str, dict]]:
     """Run one chunk of a sweep (in this process or on a worker): ``[(key, metrics row), ...]``.
 
     ``payload`` holds plain data only: ``configs`` (``Config.to_dict()`` of each point),
-    ``keys`` and ``settings`` (``RUN_SETTINGS`` plus ``parallel``).
+    ``keys`` and ``settings`` (``RUN_SETTINGS`` plus ``parallel`` and ``lanes``).
     """
     s = payload["settings"]
     cfgs = [Config.from_dict(d) for d in payload["configs"]]
     out = simulate_batch(cfgs, T=s["T"], dt=s["dt"], mode=s["mode"], controller=s["controller"],
                          estimator=s["estimator"], quantizer=s["quantizer"], record="metrics", t_from=s["t_from"],
-                         parallel=s.get("parallel", True))
+                         parallel=s.get("parallel", True), lanes=bool(s.get("lanes", False)))
     rows = out.metrics.to_dict(orient="records")
     return list(zip(payload["keys"], rows))
 
@@ -478,7 +478,7 @@ def _short(v):
 def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled",
           controller: str = "ppc", estimator: str = "mlp", quantizer: str | None = "log", t_from: float | None = None,
           chunk_size: int = 16, client=None, retries: int = 3, resume: bool = False, overwrite: bool = False,
-          progress: bool = True, callback=None) -> SweepResult:
+          progress: bool = True, callback=None, lanes: bool = False) -> SweepResult:
     """Run the closed loop over a grid of configurations and collect the figures of merit.
 
     Parameters
@@ -512,6 +512,11 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
         Show a tqdm progress bar.
     callback : callable, optional
         ``callback(n_done, n_total)`` after each chunk is written.
+    lanes : bool
+        Run each chunk in the lane-wise engine (see :func:`memsgyro_ctrl.simulate_batch`): 32 points
+        at once with SIMD across them, the same figures to rounding, after a compile of about 40 s
+        the first time on a machine. Worth it with chunks of 32 points or more (``chunk_size=256``).
+        Not a setting of the file: a sweep resumed with the other engine goes on.
 
     Returns
     -------
@@ -540,6 +545,8 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
         raise ValidationError("chunk_size", chunk_size, "a whole number >= 1")
     if isinstance(retries, bool) or not isinstance(retries, (int, np.integer)) or retries < 0:
         raise ValidationError("retries", retries, "a whole number >= 0")
+    if not isinstance(lanes, (bool, np.bool_)):
+        raise ValidationError("lanes", lanes, "True or False")
     if resume and overwrite:
         raise ValidationError("overwrite", overwrite, "False with resume=True (resume continues, overwrite replaces)")
     if resume and out is None:
@@ -612,7 +619,7 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
 
         def payload(chunk):
             return {"keys": chunk, "configs": [cfg_by_key[k].to_dict() for k in chunk],
-                    "settings": {**settings, "parallel": client is None}}
+                    "settings": {**settings, "parallel": client is None, "lanes": bool(lanes)}}
 
         mem_rows: dict[str, dict] = {}
         written: set[str] = set(done)
@@ -648,7 +655,8 @@ def sweep(cfg: Config, grid, out=None, *, T: float = 1.0, dt: float = 1e-4, mode
             raise RuntimeError(f"the sweep finished with {len(missing)} points without a result (first: {by_key[missing[0]]}).")
         table = _assemble(path, names, keys, by_key, mem_rows)
         return SweepResult(table=table, path=path, names=names, n_computed=len(mem_rows), n_resumed=n_resumed,
-                           info={"settings": settings, "chunks": len(chunks), "points": len(keys)})
+                           info={"settings": settings, "chunks": len(chunks), "points": len(keys),
+                                 "lanes": bool(lanes)})
 
 
 def _check_settings(s: dict) -> None:
