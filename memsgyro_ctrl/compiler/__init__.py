@@ -334,7 +334,8 @@ class _Plan:
         (1.0) and the lanes read ``TS`` (``shared``), else (0.0) every lane's table is written into
         ``TB``: by the grid kernel's lane-wise form for all the lanes at once if it has one
         (:func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`; the disturbance's of a Monte Carlo run:
-        24 against 12 ns a lane-step of the whole refill, timed alone), else lane by lane, ``TS`` for
+        the whole refill, timed alone, 24 ns a lane-step by calls lane by lane, 5 with the form and the
+        shared columns), else lane by lane, ``TS`` for
         a lane with lane 0's parameters and its own table (into ``TU``) for the others. (Copying
         lane 0's table into every lane of ``TB``, the time table's 790 kB a chunk of a group, cost
         9 ns a lane-step.)"""

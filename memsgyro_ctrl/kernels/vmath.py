@@ -173,7 +173,7 @@ def grid_lane_form(of):
     loop over the scenarios must be the innermost, over rows of ``Y`` and ``P`` (``Y[i, k]``,
     ``P[j]``: contiguous), in a kernel of its own (``kernel(inline=True)``: a variable assigned in
     the body of a loop, even one used only there, keeps LLVM from vectorising it). The
-    disturbance's form, ``blocks/gyroscope.py: disturbance_grid_lanes``, is an example.
+    disturbance's form, ``blocks/gyroscope.py: disturbance_grid_lanes_out``, is an example.
     """
     from ..errors import ValidationError
 
