@@ -278,6 +278,29 @@ def test_the_estimators_lane_loop_is_compiled_interleaved(paper):
     assert len(getattr(lm, name).overloads) == 1
 
 
+def test_only_the_blocks_lane_loops_fuse_multiply_adds(paper):
+    """The block loops are compiled with ``LANE_FASTMATH`` ("contract" alone: no flag that assumes
+    NaN or inf away, none that reassociates); the time table, RK4's sums, the check and the loops
+    keep the scalar engine's arithmetic (``tests/test_vmath.py`` holds vexp and vlog compiled with
+    these flags to numpy's)."""
+    import re
+
+    from memsgyro_ctrl import compiler
+    from memsgyro_ctrl.simulate import structure_diagram
+
+    assert _lanes.LANE_FASTMATH == {"contract"}
+    cd = structure_diagram(paper)
+    lm = compiler.lane_module(cd)
+    src = compiler.lane_source(cd)
+    names = re.findall(r"^def (\w+)\(", src, flags=re.MULTILINE)
+    blocks = [n for n in names if re.fullmatch(r"lanes_\d+", n)]
+    assert blocks and "fill_time" in names and "advance" in names
+    for n in names:
+        fm = getattr(lm, n).targetoptions.get("fastmath")
+        flags = set(getattr(fm, "flags", fm) or ())
+        assert flags == (set(_lanes.LANE_FASTMATH) if n in blocks else set()), n
+
+
 def test_the_lane_wise_fast_check_flags_exactly_the_failing_lanes(paper):
     """``ok`` of the lane module against its definition, lane by lane: a state past the bound, an
     infinite or NaN signal or state, a monitored signal at or past its limit fail; finite signals of

@@ -18,7 +18,7 @@ from memsgyro_ctrl.signals import vec
 T, DT, T_FROM = 0.03, 1e-4, 0.015
 
 
-def _same(a, b, exact_counts):
+def _same(a, b, exact_counts, rel=1e-9):
     assert a["status"] == b["status"]
     for col in batch.METRIC_COLUMNS:
         x, y = a[col], b[col]
@@ -27,7 +27,7 @@ def _same(a, b, exact_counts):
         elif isinstance(y, float) and math.isnan(y):
             assert math.isnan(x), col
         elif isinstance(y, float):
-            assert x == pytest.approx(y, rel=1e-9, abs=1e-12), col
+            assert x == pytest.approx(y, rel=rel, abs=1e-12), col
         else:
             assert x == y, col
 
@@ -70,8 +70,12 @@ def test_a_users_block_runs_lane_wise_from_the_same_file(paper):
     lanes = mg.simulate_batch(sys, lanes=True, **kw)
     scalar = mg.simulate_batch(sys, **kw)
     assert lanes.info["lanes"] == 3
+    # This loop is sensitive to rounding: the dead band lets u reach 1.6e4 in the first steps, and
+    # over T = 0.03 s one ulp more in x_p0 moves the scalar engine's steady_std[1] by 1.1e-8 (sampled
+    # mode). The engines round differently (the lane loops fuse multiply-adds: 1.9e-8 here, in the
+    # continuous mode), so they are held to 1e-6, which no error of the wiring or of a kernel meets.
     for b in range(3):
-        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=False)
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=False, rel=1e-6)
     assert lanes.metrics["steady_std[0]"].nunique() == 3  # the bands change the loop
     # and the block is the python-control system it was (its kernel unchanged by the lane form)
     assert isinstance(sys, ct.InterconnectedSystem)

@@ -11,6 +11,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from memsgyro_ctrl.compiler._lanes import LANE_FASTMATH
 from memsgyro_ctrl.kernels.estimators import GRID_LANES, grid_gauss_sum, grid_lanes_ok, grid_walk_ok
 from memsgyro_ctrl.kernels.estimators import grid_gauss_sum_lanes as _grid_lanes
 from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog
@@ -31,17 +32,24 @@ def _log_all(x, out):
         out[i] = vlog(x[i])
 
 
-def _exp(x):
+# compiled as the lane-wise engine's block loops compile them too: with their fast-math flags
+# (multiply-adds fused), which change the rounding of the intermediate steps
+_exp_all_fma = numba.njit(fastmath=set(LANE_FASTMATH))(_exp_all.py_func)
+_log_all_fma = numba.njit(fastmath=set(LANE_FASTMATH))(_log_all.py_func)
+FMA = pytest.mark.parametrize("fma", [False, True], ids=["plain", "lane-loop flags"])
+
+
+def _exp(x, fma=False):
     x = np.asarray(x, dtype=float).ravel()
     out = np.empty_like(x)
-    _exp_all(x, out)
+    (_exp_all_fma if fma else _exp_all)(x, out)
     return out
 
 
-def _log(x):
+def _log(x, fma=False):
     x = np.asarray(x, dtype=float).ravel()
     out = np.empty_like(x)
-    _log_all(x, out)
+    (_log_all_fma if fma else _log_all)(x, out)
     return out
 
 
@@ -49,38 +57,42 @@ def _ulps(a, b):
     return np.abs(a - b) / np.spacing(np.abs(b))
 
 
-def test_exp_is_within_one_ulp_of_numpys_over_its_whole_range():
+@FMA
+def test_exp_is_within_one_ulp_of_numpys_over_its_whole_range(fma):
     rng = np.random.default_rng(1)
     x = np.concatenate([rng.uniform(-745, 709.7, 200_000), rng.uniform(-1, 1, 20_000), [0.0, 1.0, -1.0]])
     ref = np.exp(x)
-    assert _ulps(_exp(x), ref).max() <= 1.0
-    assert _exp([0.0])[0] == 1.0
+    assert _ulps(_exp(x, fma), ref).max() <= 1.0
+    assert _exp([0.0], fma)[0] == 1.0
 
 
-def test_exp_at_the_edges_of_its_range():
+@FMA
+def test_exp_at_the_edges_of_its_range(fma):
     with np.errstate(over="ignore"):
         x = np.array([709.78, 709.79, 710.0, 1e300, math.inf, -708.4, -720.0, -745.13, -745.14, -746.0, -1e300,
                       -math.inf, 5e-324, -5e-324])
         ref = np.exp(x)
-    got = _exp(x)
+    got = _exp(x, fma)
     np.testing.assert_array_equal(got[~np.isfinite(ref) | (ref == 0)], ref[~np.isfinite(ref) | (ref == 0)])
     fin = np.isfinite(ref) & (ref > 0)
     assert _ulps(got[fin], ref[fin]).max() <= 1.0  # the subnormal results included
-    assert np.isnan(_exp([math.nan])[0])
+    assert np.isnan(_exp([math.nan], fma)[0])
 
 
-def test_log_is_within_one_ulp_of_numpys_over_its_whole_range():
+@FMA
+def test_log_is_within_one_ulp_of_numpys_over_its_whole_range(fma):
     rng = np.random.default_rng(2)
     x = np.concatenate([np.exp(rng.uniform(-708, 709, 200_000)), rng.uniform(0.5, 2.0, 20_000),
                         [5e-324, 1e-310, 2.2250738585072014e-308, 1.7976931348623157e308]])
     ref = np.log(x)
     keep = ref != 0.0
-    assert _ulps(_log(x)[keep], ref[keep]).max() <= 1.0
-    assert _log([1.0])[0] == 0.0
+    assert _ulps(_log(x, fma)[keep], ref[keep]).max() <= 1.0
+    assert _log([1.0], fma)[0] == 0.0
 
 
-def test_log_of_zero_negatives_infinity_and_nan():
-    got = _log([0.0, -0.0, -1.0, -math.inf, math.inf, math.nan])
+@FMA
+def test_log_of_zero_negatives_infinity_and_nan(fma):
+    got = _log([0.0, -0.0, -1.0, -math.inf, math.inf, math.nan], fma)
     assert got[0] == -math.inf and got[1] == -math.inf
     assert np.isnan(got[2]) and np.isnan(got[3]) and np.isnan(got[5])
     assert got[4] == math.inf

@@ -121,9 +121,10 @@ class LaneCode:
         if name is None:
             name = f"lanes_{len(self._by_body)}"
             self._by_body[text] = name
-            self.defs += ["", "", "@numba.njit(**_JIT)", f"def {name}(t, Wp, Pp, TBp, ti, uext):", text]
             n = max((self.interleave.get((int(b), role), 1)
                      for t in stmts for b, role in re.findall(r"\bk(\d+)_(\w+)\(", t)), default=1)
+            self.defs += ["", "", "@numba.njit(fastmath=set(LANE_FASTMATH), **_JIT)",
+                          f"def {name}(t, Wp, Pp, TBp, ti, uext):", text]
             if n > 1:
                 self.interleaved[name] = n
         return f"{name}(t, Wp, Pp, TBp, ti, uext)"
@@ -143,6 +144,10 @@ def lane_header(plan) -> list[str]:
          "#: Scenarios per group: the second axis of every lane array, a constant of the code (every row of",
          "#: the workspace is then at a known distance from the next: LLVM needs no test of overlap at run time)",
          f"LANES = {LANES}",
+         "#: the blocks' lane loops let LLVM fuse a product and a sum into one multiply-add (one rounding",
+         "#: instead of two: the lanes' numbers differ from the scalar engine's at the level of rounding);",
+         "#: the time table, RK4's sums, the check and the figures of merit keep the scalar engine's arithmetic",
+         f"LANE_FASTMATH = {sorted(LANE_FASTMATH)!r}",
          "# the workspace W (rows of LANES): each array's first row R_*, its rows ROWS_*, its offset OFF_*"]
     r = []
     for name in _ROWS:
@@ -195,6 +200,10 @@ def lane_ok(plan) -> list[str]:
 
 #: Scenarios per group (the lane arrays' second axis).
 LANES = 32
+#: LLVM's fast-math flags of the blocks' lane loops: "contract" alone, the fusion of a product and a
+#: sum into a multiply-add (about 7 % of a sampled lane-step, 4 % continuous). No flag that assumes
+#: away NaN or inf (the engine reports them), nor any that reassociates.
+LANE_FASTMATH = frozenset({"contract"})
 
 LANE_LOOPS = r'''
 
