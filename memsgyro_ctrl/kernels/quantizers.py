@@ -93,8 +93,11 @@ def _log_table(u_min: float, level_ratio: float):
     T = TABLE_CELLS
     tab = np.empty(TABLE_SIZE)
     _fill_table(u_min, level_ratio, T, tab)
-    tab[2 * T + 1] = math.log2(tab[0])
-    tab[2 * T + 2] = 1.0 / -math.log2(level_ratio)
+    # the guess g = bits(|u|) c1 - c0 of log_quantize_table: c1 = 2^-52 / log2(1/d), and
+    # c0 = (1023 + log2(edge of cell 1)) / log2(1/d)
+    inv = 1.0 / -math.log2(level_ratio)
+    tab[2 * T + 1] = (1023.0 + math.log2(tab[0])) * inv
+    tab[2 * T + 2] = inv * 2.0 ** -52
     tab.setflags(write=False)
     return tab
 
@@ -102,8 +105,8 @@ def _log_table(u_min: float, level_ratio: float):
 def log_table(u_min, level_ratio) -> np.ndarray:
     """The table of :func:`log_quantize_table` for one axis (plain Python, for packers).
 
-    ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, log2 of the edge of cell 1,
-    1/log2(1/d)]``. The edges and levels are computed by the kernels :func:`log_cell_lower` and
+    ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, c0, c1]``, with ``c0 = (1023 +
+    log2(edge of cell 1)) / log2(1/d)`` and ``c1 = 2^-52 / log2(1/d)``, the two numbers of the guess. The edges and levels are computed by the kernels :func:`log_cell_lower` and
     :func:`log_level` themselves, so the table quantizer compares against the very numbers the
     logarithmic one does: the same cell, bit for bit (``tests/test_fast_kernels.py``). Kept per
     ``(u_min, level_ratio)``: a batch of scenarios packs it once.
@@ -115,9 +118,10 @@ def log_table(u_min, level_ratio) -> np.ndarray:
 def log_quantize_table(u, u_min, level_ratio, levels, tab):
     """:func:`log_quantize` by a table of the cells' edges (:func:`log_table`): no ``log``, no ``pow``.
 
-    The cell is guessed from the float's binary exponent and mantissa (read off its bits, and a
-    chord of log2 on the mantissa, within a cell or two) and settled by exact comparisons with the tabulated edges, the
-    same comparisons :func:`log_level_index` makes: the same level for every ``u``, including at the
+    The cell is guessed from the float's bits read as an integer (``bits / 2^52 - 1023`` is the
+    binary exponent plus the chord of log2 on the mantissa, within 0.09 of ``log2|u|``: within a cell
+    or two) and settled by exact comparisons with the tabulated edges, the same comparisons
+    :func:`log_level_index` makes: the same level for every ``u``, including at the
     cell edges. Above the table's cells (``|u|`` beyond cell ``TABLE_CELLS``, with more levels
     than that) it defers to :func:`log_quantize`.
     """
@@ -130,12 +134,11 @@ def log_quantize_table(u, u_min, level_ratio, levels, tab):
             q = tab[T + int(levels)]
             return q if u > 0 else -q
         return log_quantize(u, u_min, level_ratio, levels)
-    # a = m 2^e with m in [0.5, 1), read off the float's bits (frexp without the call): the biased
-    # exponent field is e + 1022, the mantissa with the exponent field of 0.5 is m. Only the guess
-    # depends on it (a subnormal a guesses low), never the level: the comparisons below settle it.
-    bits = np.float64(a).view(np.int64)
-    m = np.int64((bits & 0xFFFFFFFFFFFFF) | 0x3FE0000000000000).view(np.float64)
-    g = ((((bits >> 52) & 0x7FF) - 1024.0 + 2.0 * m) - tab[2 * T + 1]) * tab[2 * T + 2]
+    # a = (1 + f) 2^e: its bits as an integer are (e + 1023) 2^52 + f 2^52, so bits / 2^52 - 1023 =
+    # e + f, log2(a) within 0.09 (the chord of log2 on [1, 2)): one conversion and a product, a short
+    # chain before the table's loads. Only the guess depends on it (a subnormal a guesses low),
+    # never the level: the comparisons below settle it.
+    g = float(np.float64(a).view(np.int64)) * tab[2 * T + 2] - tab[2 * T + 1]
     r = int(g) + 1
     if r < 1:
         r = 1
