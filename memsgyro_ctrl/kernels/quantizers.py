@@ -114,7 +114,7 @@ def log_table(u_min, level_ratio) -> np.ndarray:
     return _log_table(float(u_min), float(level_ratio)).copy()
 
 
-@kernel
+@kernel(inline=True)
 def log_quantize_table(u, u_min, level_ratio, levels, tab):
     """:func:`log_quantize` by a table of the cells' edges (:func:`log_table`): no ``log``, no ``pow``.
 
@@ -130,28 +130,55 @@ def log_quantize_table(u, u_min, level_ratio, levels, tab):
     if not a > tab[0]:  # dead zone (and NaN, as log_quantize)
         return 0.0
     if a > tab[T]:  # above the tabulated cells
-        if levels <= T:
-            q = tab[T + int(levels)]
-            return q if u > 0 else -q
-        return log_quantize(u, u_min, level_ratio, levels)
+        return _above_table(u, u_min, level_ratio, levels, tab)
     # a = (1 + f) 2^e: its bits as an integer are (e + 1023) 2^52 + f 2^52, so bits / 2^52 - 1023 =
     # e + f, log2(a) within 0.09 (the chord of log2 on [1, 2)): one conversion and a product, a short
     # chain before the table's loads. Only the guess depends on it (a subnormal a guesses low),
     # never the level: the comparisons below settle it.
     g = float(np.float64(a).view(np.int64)) * tab[2 * T + 2] - tab[2 * T + 1]
-    r = int(g) + 1
-    if r < 1:
-        r = 1
-    elif r > T:
-        r = T
+    # The guessed cell r and its two neighbours: their four edges and three levels loaded at once,
+    # the cell chosen among them by two comparisons and selects, with no branch on where u lies in
+    # its cell (such a branch, mispredicted whenever u moves to another part of the cell, was most of
+    # this kernel's time inside the engine's loop). The search below only where the guess is more
+    # than a cell off, or the levels stop below r + 1: the same comparisons, the same level.
+    gc = g + 1.0
+    gc = gc if gc > 2.0 else 2.0  # noqa: FURB136 (selects, not min/max: no branch)
+    gc = gc if gc < T - 1.0 else T - 1.0  # noqa: FURB136
+    r = int(gc)
+    e0, e1, e2, e3 = tab[r - 2], tab[r - 1], tab[r], tab[r + 1]
+    q_lo, q_mid, q_hi = tab[T + r - 1], tab[T + r], tab[T + r + 1]
+    if (a > e0) & (a <= e3) & (r + 1.0 <= levels):  # the cell is r - 1, r or r + 1
+        above_lo = a > e1
+        above_mid = a > e2
+        q = q_hi if above_mid else (q_mid if above_lo else q_lo)
+        return q if u > 0 else -q
+    q = _table_search(a, r, levels, tab)
+    return q if u > 0 else -q
+
+
+@kernel
+def _above_table(u, u_min, level_ratio, levels, tab):
+    """:func:`log_quantize_table` above the tabulated cells: the top level where the levels stop
+    there, else :func:`log_quantize` (a call of its own: the kernel inlined into the engine's loop
+    stays small)."""
+    T = TABLE_CELLS
+    if levels <= T:
+        q = tab[T + int(levels)]
+        return q if u > 0 else -q
+    return log_quantize(u, u_min, level_ratio, levels)
+
+
+@kernel
+def _table_search(a, r, levels, tab):
+    """The level of ``|u| = a`` by a search of the table from the cell ``r`` (:func:`log_quantize_table`)."""
+    T = TABLE_CELLS
     while r > 1 and not a > tab[r - 1]:
         r -= 1
     while a > tab[r]:
         r += 1
     if r > levels:
         r = int(levels)
-    q = tab[T + r]
-    return q if u > 0 else -q
+    return tab[T + r]
 
 
 @kernel
