@@ -203,6 +203,19 @@ def test_table_quantizer_equals_the_kernel_at_and_beside_cell_edges(um, d, level
         assert quantizers.log_quantize_table(u, um, d, levels, tab) == quantizers.log_quantize(u, um, d, levels), u
 
 
+@settings(max_examples=200, deadline=None)
+@given(um=U_MINS, d=LEVEL_RATIOS, levels=LEVELS, k=st.integers(1, quantizers.TABLE_CELLS),
+       start=st.integers(2, quantizers.TABLE_CELLS - 1), frac=st.floats(0.0, 1.0))
+def test_the_table_search_finds_the_cell_from_any_start(um, d, levels, k, start, frac):
+    """The search behind the table quantizer's window (taken where the guess is more than a cell off,
+    or the levels stop below it): the kernel's level from any starting cell, inside cells and at edges."""
+    tab = quantizers.log_table(um, d)
+    lo, hi = tab[k - 1], tab[k]  # cell k
+    for a in (lo + frac * (hi - lo), hi, np.nextafter(lo, np.inf)):
+        if lo < a <= hi:
+            assert quantizers._table_search(a, start, levels, tab) == quantizers.log_quantize(a, um, d, levels)
+
+
 def test_table_quantizer_special_values():
     tab = quantizers.log_table(0.5, 0.9)
     assert quantizers.log_quantize_table(0.0, 0.5, 0.9, 95.0, tab) == 0.0
