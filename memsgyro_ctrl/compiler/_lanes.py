@@ -201,7 +201,7 @@ def lane_ok(plan) -> list[str]:
 #: Scenarios per group (the lane arrays' second axis).
 LANES = 32
 #: LLVM's fast-math flags of the blocks' lane loops: "contract" alone, the fusion of a product and a
-#: sum into a multiply-add (about 7 % of a sampled lane-step, 4 % continuous). No flag that assumes
+#: sum into a multiply-add (about 8 % of a lane-step in both modes). No flag that assumes
 #: away NaN or inf (the engine reports them), nor any that reassociates.
 LANE_FASTMATH = frozenset({"contract"})
 

@@ -106,7 +106,8 @@ def log_table(u_min, level_ratio) -> np.ndarray:
     """The table of :func:`log_quantize_table` for one axis (plain Python, for packers).
 
     ``[lower edge of cell r for r = 1..T+1, level u_r for r = 1..T, c0, c1]``, with ``c0 = (1023 +
-    log2(edge of cell 1)) / log2(1/d)`` and ``c1 = 2^-52 / log2(1/d)``, the two numbers of the guess. The edges and levels are computed by the kernels :func:`log_cell_lower` and
+    log2(edge of cell 1)) / log2(1/d)`` and ``c1 = 2^-52 / log2(1/d)``, the two numbers of the
+    guess. The edges and levels are computed by the kernels :func:`log_cell_lower` and
     :func:`log_level` themselves, so the table quantizer compares against the very numbers the
     logarithmic one does: the same cell, bit for bit (``tests/test_fast_kernels.py``). Kept per
     ``(u_min, level_ratio)``: a batch of scenarios packs it once.
