@@ -9,8 +9,10 @@ thread (``parallel=False``); then the wall time against T at B = 100 and against
 then B = 1000 in both modes against the single-thread throughput of the hand-written loop
 (``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous), and beside
 it ``simulate_batch(lanes=True)``, the lane-wise engine (``compiler/_lanes.py``: 32 scenarios at
-once, SIMD across them), with how far its figures are from the scalar engine's and its speed-up
-from one thread to numba's threads, and the lane-wise
+once, SIMD across them), with how far its figures are from the scalar engine's; then ROUNDS (5) more
+runs of the lane-wise batch, each with the baseline timed right before and right after it, and the
+median of their ratios (the figure to read against the targets: this host's speed changes within
+seconds); its speed-up from one thread to numba's threads, and the lane-wise
 reference ``_lanes.py`` (the paper's loop typed out with the scenarios innermost); last, a
 Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
 10,000; 0 skips it), in the sampled mode, in the scalar engine and with ``lanes=True``.
@@ -31,6 +33,8 @@ from _common import header
 import memsgyro_ctrl as mg
 
 DT = 1e-4
+#: rounds of the lane-wise batch with the baseline timed around each (_rounds)
+ROUNDS = 5
 
 
 def _cfgs(B, seed=0):
@@ -105,6 +109,25 @@ def _lanes_against(cfg, cd, sampled, thr_base, thr_batch, B=1000, lanes=(16, 64)
               "the batch")
 
 
+def _rounds(baseline, mode, target, rounds=ROUNDS):
+    """The lane-wise batch's ratio to the baseline, measured ``rounds`` times with the baseline timed
+    right before and right after each batch (best of 7 each, their mean): this host's speed changes
+    within seconds, and a ratio of two times taken apart can be off by a factor of two."""
+    from _common import best_of
+
+    ratios = []
+    for _ in range(rounds):
+        before = best_of(baseline, repeat=7)[0]
+        wl = _wall(_cfgs(1000), 1.0, True, 1, mode, lanes=True)
+        after = best_of(baseline, repeat=7)[0]
+        ratios.append((1000 / wl) * 0.5 * (before + after))
+        print(f"      round {len(ratios)}: baseline {1 / before:6.1f} before, {1 / after:6.1f} after; lanes=True "
+              f"{1000 / wl:7.1f} scenario-s/s = {ratios[-1]:5.2f}x the baseline's mean")
+    ratios.sort()
+    print(f"      lanes=True against the baseline timed around it, {rounds} rounds: median {ratios[rounds // 2]:5.2f}x, "
+          f"range {ratios[0]:5.2f}-{ratios[-1]:5.2f}x (target {target:.0f}x)")
+
+
 def main() -> int:
     header("batch throughput, simulate_batch(record='metrics'), sampled mode, dt = 1e-4")
     mg.simulate_batch(_cfgs(2), T=0.01, dt=DT, mode="sampled", record="metrics")  # compile
@@ -155,6 +178,7 @@ def main() -> int:
         print(f"   {mode:10s}: baseline {thr_base:6.1f} scenario-s/s on one thread; batch {thr:7.1f} scenario-s/s "
               f"= {thr / thr_base:5.2f}x it; lanes=True {thr_l:7.1f} scenario-s/s = {thr_l / thr_base:5.2f}x it, "
               f"{thr_l / thr:4.2f}x the batch (target {target:.0f}x)")
+        _rounds(lambda s=s: baseline_run(c, C, x0, DT, n, s, e), mode, target)
         worst, differ = _agreement(*kept)
         print(f"      lanes=True against the scalar engine on the 1000: figures within {worst:.1e} relative; "
               f"transmissions differ in {differ} of the 1000 scenarios")
