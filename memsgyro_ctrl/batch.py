@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import control as ct
 import numpy as np
@@ -305,6 +306,132 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
     >>> list(out.metrics["status"])
     ['ok', 'ok']
     """
+    b = _prepare(cfgs, T, dt, mode, controller, estimator, quantizer, record, t_from, stride, divergence_bound,
+                 parallel, params, lanes)
+    if record == "metrics":
+        job = _MetricsJob(**b.job)
+        job.run()
+        return job.finish()
+    j = b.job  # the arguments as _prepare normalised them (dt, the bound: floats)
+    cd, cfgs, P, X0, uext, info, sampled = b.cd, j["cfgs"], j["P"], j["X0"], j["uext"], j["info"], b.sampled
+    dt, n_steps, divergence_bound = j["dt"], j["n_steps"], j["bound"]
+    idx, lo, hi, on = j["lim"]
+    B, (c, e, q) = len(cfgs), b.label
+
+    mod = cd.module
+    t0 = _time.perf_counter()
+    m = len(record_steps(n_steps, stride))
+    need = B * (m + 1) * (cd.nx + cd.ny) * 8
+    if need > FULL_RECORD_LIMIT_BYTES:
+        raise ValidationError(
+            "record", record, f"'metrics' for this batch: a full record of B = {B} scenarios of {m} samples "
+            f"needs {need / 1024**3:.1f} GiB (the limit is {FULL_RECORD_LIMIT_BYTES / 1024**3:.0f} GiB)",
+            hint="Pass record='metrics' (figures of merit computed in the loop) or a larger stride.",
+        )
+    out_x = np.zeros((B, m + 1, cd.nx))
+    out_y = np.zeros((B, m + 1, cd.ny))
+    out_info = np.zeros((B, 6))
+    if parallel and B > 1:
+        mod.run_batch(X0, P, uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo, hi, on,
+                      out_x, out_y, out_info)
+    else:
+        for b in range(B):
+            mod.run_one(X0[b], P[b], uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo[b], hi[b],
+                        on, out_x[b], out_y[b], out_info[b])
+    wall = _time.perf_counter() - t0
+    info["wall_time_s"] = wall
+    results, rows = [], []
+    disc = _discretisation(mode, dt, cd.hold)
+    for b, cfg in enumerate(cfgs):
+        status, k_fail, rec = int(out_info[b, 0]), int(out_info[b, 1]), int(out_info[b, 5])
+        steps = record_steps(n_steps, int(stride), k_fail if status else None)
+        res = make_result(cd, steps * dt, out_x[b, :rec].copy(), out_y[b, :rec].copy(), cfg, (c, e, q), "fast", mode,
+                          dt)
+        res.info.update({"wall_time_s": wall / B, "divergence_bound": divergence_bound, "discretisation": disc,
+                         "batch_index": b, "structure_key": cd.key,
+                         "limits": limits_by_name(cd, (idx, lo[b], hi[b], on))})
+        if status != 0:
+            kind, where, axis, bounds = describe_failure(cd, status, int(out_info[b, 2]), out_info[b, 3],
+                                                         (idx, lo[b], hi[b], on))
+            res = _raise_or_stop(res, kind, rec - 1, where, out_info[b, 3], "stop",
+                                 ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, batch scenario {b})",
+                                 axis=axis, bounds=bounds, bound=divergence_bound)
+        results.append(res)
+        rows.append(_row_from_result(res, t_from))
+    return BatchResult(metrics=_table(rows), results=results, configs=cfgs, info=info)
+
+
+@dataclass
+class _MetricsJob:
+    """A batch with ``record="metrics"`` in three parts: packed (the constructor's arguments, from
+    :func:`simulate_batch`), :meth:`run` (the compiled calls alone, which release the GIL: a thread
+    can run them while Python packs the next batch, as :func:`memsgyro_ctrl.monte_carlo` does),
+    :meth:`finish` (the table)."""
+
+    cd: object
+    cfgs: list
+    X0: np.ndarray
+    P: np.ndarray
+    lim: tuple
+    uext: np.ndarray
+    dt: float
+    n_steps: int
+    t_from: float
+    bound: float
+    sampled: bool
+    parallel: bool
+    lanes: bool
+    info: dict
+    out: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        cd = self.cd
+        self.signals = _metric_signals(cd)
+        trans, acc, peak = self.signals
+        self.sizes = (trans.size, acc.size, self.lim[0].size, peak.size)
+        self.out = np.zeros((self.P.shape[0], 6 + self.sizes[0] + 2 * self.sizes[1] + self.sizes[2] + self.sizes[3]))
+        self.lane_rows = np.zeros(0, np.int64)
+        if self.lanes:
+            from .compiler import lane_module
+
+            lane_module(cd)  # compiled or loaded here, in the caller's thread
+            self.lane_rows = np.flatnonzero(cd.lanes_accept(self.P))
+
+    def run(self) -> None:
+        """The compiled calls: the figures of merit of every scenario into ``out``."""
+        cd, X0, P, out = self.cd, self.X0, self.P, self.out
+        idx, lo, hi, on = self.lim
+        trans, acc, peak = self.signals
+        B = P.shape[0]
+        t0 = _time.perf_counter()
+        scalar = np.arange(B)
+        self.info["lanes"] = 0
+        if self.lane_rows.size:
+            scalar = np.setdiff1d(scalar, self.lane_rows)
+            _run_lanes(cd, self.lane_rows, X0, P, self.uext, self.dt, self.n_steps, self.t_from, self.bound,
+                       self.sampled, self.lim, self.signals, out, self.parallel)
+            self.info["lanes"] = int(self.lane_rows.size)
+        mod = cd.module
+        args = (self.uext, 0.0, self.dt, self.n_steps, self.t_from, self.bound, self.sampled, idx)
+        if self.parallel and scalar.size > 1:  # one scenario: no threads to start
+            sub = np.zeros((scalar.size, out.shape[1]))
+            mod.run_batch_metrics(X0[scalar], P[scalar], *args, lo[scalar], hi[scalar], on, trans, acc, peak, sub)
+            out[scalar] = sub
+        else:
+            for b in scalar:
+                mod.run_metrics(X0[b], P[b], *args, lo[b], hi[b], on, trans, acc, peak, out[b])
+        self.info["wall_time_s"] = _time.perf_counter() - t0
+
+    def finish(self) -> BatchResult:
+        idx, lo, hi, on = self.lim
+        rows = [metrics_row(self.out[b], self.dt, self.cd, (idx, lo[b], hi[b], on), self.sizes)
+                for b in range(self.P.shape[0])]
+        return BatchResult(metrics=_table(rows), results=None, configs=self.cfgs, info=self.info)
+
+
+def _prepare(cfgs, T, dt, mode, controller, estimator, quantizer, record, t_from, stride, divergence_bound, parallel,
+             params, lanes):
+    """:func:`simulate_batch`'s arguments checked and its scenarios packed: what a run needs."""
     diagram = None
     if isinstance(cfgs, (ct.InterconnectedSystem, CompiledDiagram)):
         diagram = cfgs if isinstance(cfgs, CompiledDiagram) else compile_diagram(cfgs)
@@ -352,80 +479,27 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         if mode == "sampled" and not cd.hold:
             raise ValidationError("mode", mode, "'continuous' for a diagram without held signals (no u_q)")
         P, X0, lim = pack_batch(cd, scenarios, by_params=True)
-    idx, lo, hi, on = lim
     sampled = mode == "sampled"
     uext = np.zeros(cd.ninputs)
     c, e, q = structure_label(controller, estimator, quantizer)
     info = {"B": B, "n_steps": n_steps, "dt": dt, "T": T, "mode": mode, "controller": c,
             "estimator": e, "quantizer": q, "record": record, "t_from": t_from,
             "parallel": bool(parallel), "structure_key": cd.key}
-    mod = cd.module
-    t0 = _time.perf_counter()
-    if record == "metrics":
-        trans, acc, peak = _metric_signals(cd)
-        sizes = (trans.size, acc.size, idx.size, peak.size)
-        out = np.zeros((B, 6 + sizes[0] + 2 * sizes[1] + sizes[2] + sizes[3]))
-        scalar = np.arange(B)
-        info["lanes"] = 0
-        if lanes:
-            lane_rows = np.flatnonzero(cd.lanes_accept(P))
-            scalar = np.setdiff1d(scalar, lane_rows)
-            if lane_rows.size:
-                _run_lanes(cd, lane_rows, X0, P, uext, dt, n_steps, t_from, divergence_bound, sampled, lim,
-                           (trans, acc, peak), out, parallel)
-                info["lanes"] = int(lane_rows.size)
-        if parallel and scalar.size > 1:  # one scenario: no threads to start
-            sub = np.zeros((scalar.size, out.shape[1]))
-            mod.run_batch_metrics(X0[scalar], P[scalar], uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled,
-                                  idx, lo[scalar], hi[scalar], on, trans, acc, peak, sub)
-            out[scalar] = sub
-        else:
-            for b in scalar:
-                mod.run_metrics(X0[b], P[b], uext, 0.0, dt, n_steps, t_from, divergence_bound, sampled, idx, lo[b],
-                                hi[b], on, trans, acc, peak, out[b])
-        info["wall_time_s"] = _time.perf_counter() - t0
-        rows = [metrics_row(out[b], dt, cd, (idx, lo[b], hi[b], on), sizes) for b in range(B)]
-        return BatchResult(metrics=_table(rows), results=None, configs=cfgs, info=info)
+    job = {"cd": cd, "cfgs": cfgs, "X0": X0, "P": P, "lim": lim, "uext": uext, "dt": dt, "n_steps": n_steps,
+           "t_from": t_from, "bound": divergence_bound, "sampled": sampled, "parallel": bool(parallel),
+           "lanes": bool(lanes), "info": info}
+    return SimpleNamespace(cd=cd, job=job, sampled=sampled, label=(c, e, q))
 
-    m = len(record_steps(n_steps, stride))
-    need = B * (m + 1) * (cd.nx + cd.ny) * 8
-    if need > FULL_RECORD_LIMIT_BYTES:
-        raise ValidationError(
-            "record", record, f"'metrics' for this batch: a full record of B = {B} scenarios of {m} samples "
-            f"needs {need / 1024**3:.1f} GiB (the limit is {FULL_RECORD_LIMIT_BYTES / 1024**3:.0f} GiB)",
-            hint="Pass record='metrics' (figures of merit computed in the loop) or a larger stride.",
-        )
-    out_x = np.zeros((B, m + 1, cd.nx))
-    out_y = np.zeros((B, m + 1, cd.ny))
-    out_info = np.zeros((B, 6))
-    if parallel and B > 1:
-        mod.run_batch(X0, P, uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo, hi, on,
-                      out_x, out_y, out_info)
-    else:
-        for b in range(B):
-            mod.run_one(X0[b], P[b], uext, 0.0, dt, n_steps, int(stride), divergence_bound, sampled, idx, lo[b], hi[b],
-                        on, out_x[b], out_y[b], out_info[b])
-    wall = _time.perf_counter() - t0
-    info["wall_time_s"] = wall
-    results, rows = [], []
-    disc = _discretisation(mode, dt, cd.hold)
-    for b, cfg in enumerate(cfgs):
-        status, k_fail, rec = int(out_info[b, 0]), int(out_info[b, 1]), int(out_info[b, 5])
-        steps = record_steps(n_steps, int(stride), k_fail if status else None)
-        res = make_result(cd, steps * dt, out_x[b, :rec].copy(), out_y[b, :rec].copy(), cfg, (c, e, q), "fast", mode,
-                          dt)
-        res.info.update({"wall_time_s": wall / B, "divergence_bound": divergence_bound, "discretisation": disc,
-                         "batch_index": b, "structure_key": cd.key,
-                         "limits": limits_by_name(cd, (idx, lo[b], hi[b], on))})
-        if status != 0:
-            kind, where, axis, bounds = describe_failure(cd, status, int(out_info[b, 2]), out_info[b, 3],
-                                                         (idx, lo[b], hi[b], on))
-            res = _raise_or_stop(res, kind, rec - 1, where, out_info[b, 3], "stop",
-                                 ctx=f"(engine='fast', mode='{mode}', dt={dt:g}, batch scenario {b})",
-                                 axis=axis, bounds=bounds, bound=divergence_bound)
-        results.append(res)
-        rows.append(_row_from_result(res, t_from))
-    return BatchResult(metrics=_table(rows), results=results, configs=cfgs, info=info)
+
+def metrics_job(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled", controller: str = "ppc",
+                estimator: str = "mlp", quantizer: str | None = "log", *, t_from: float | None = None,
+                divergence_bound: float = 1e9, parallel: bool = True, lanes: bool = False) -> _MetricsJob:
+    """The batch ``simulate_batch(cfgs, ..., record="metrics")`` would run, checked and packed but not
+    run: ``job.run()`` makes the compiled calls (without the GIL), ``job.finish()`` gives the
+    :class:`BatchResult`. For a caller that packs its next batch while one runs."""
+    b = _prepare(cfgs, T, dt, mode, controller, estimator, quantizer, "metrics", t_from, 1, divergence_bound, parallel,
+                 None, lanes)
+    return _MetricsJob(**b.job)
 
 
 def _run_lanes(cd, rows, X0, P, uext, dt, n_steps, t_from, bound, sampled, lim, signals, out, parallel):

@@ -144,6 +144,20 @@ def test_metrics_result_has_no_records(paper):
     assert "B=1" in repr(out)
 
 
+def test_a_metrics_job_packed_then_run_is_the_batch(scenarios):
+    """``metrics_job`` (what monte_carlo packs while another chunk runs): the same checks of its
+    arguments, nothing run before ``run``, then simulate_batch's table."""
+    job = batch.metrics_job(scenarios, T=T, dt=DT, mode="continuous", t_from=T_FROM)
+    assert not job.out.any()  # packed, not run
+    job.run()
+    got = job.finish()
+    ref = mg.simulate_batch(scenarios, T=T, dt=DT, mode="continuous", record="metrics", t_from=T_FROM)
+    assert got.metrics.equals(ref.metrics)
+    assert got.info["B"] == len(scenarios) and got.info["wall_time_s"] > 0
+    with pytest.raises(mg.ValidationError, match="lanes"):
+        batch.metrics_job(scenarios, T=T, dt=DT, lanes="yes")
+
+
 def test_docstring_example():
     res = doctest.testmod(batch, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert res.failed == 0

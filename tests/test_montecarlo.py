@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import memsgyro_ctrl as mg
+from memsgyro_ctrl import batch
 from memsgyro_ctrl.batch import METRIC_COLUMNS
 from memsgyro_ctrl.cli import main
 from memsgyro_ctrl.sweeps.montecarlo import DRAW_COLUMNS, sample_configs
@@ -25,6 +26,24 @@ def test_runs_are_reproducible_from_the_seed(paper, mc):
     assert again.runs.equals(mc.runs)  # also independent of how the runs are chunked
     other = mg.monte_carlo(paper, UNC, n=12, seed=8, T=T, t_from=T_FROM)
     assert not np.allclose(other.runs["K11"], mc.runs["K11"])
+
+
+def test_an_error_in_a_chunks_run_reaches_the_caller(paper, monkeypatch):
+    """A chunk runs in a thread while the next is packed: an error in its run is raised by
+    monte_carlo, not lost in the thread, and no chunk after it is tabulated."""
+    calls = []
+    real = batch._MetricsJob.run
+
+    def run(self):
+        calls.append(self.P.shape[0])
+        if len(calls) == 3:  # the nominal run, the first chunk, then this one
+            raise RuntimeError("the second chunk's compiled run failed")
+        real(self)
+
+    monkeypatch.setattr(batch._MetricsJob, "run", run)
+    with pytest.raises(RuntimeError, match="second chunk"):
+        mg.monte_carlo(paper, UNC, n=12, seed=7, T=T, t_from=T_FROM, chunk_size=4)
+    assert calls == [1, 4, 4]  # the nominal run, the first chunk, the second; the third was packed, never run
 
 
 def test_the_table_has_the_draws_and_the_metrics(mc):

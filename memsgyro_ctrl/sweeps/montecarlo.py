@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import math
 import time as _time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..batch import METRIC_COLUMNS, simulate_batch
+from ..batch import METRIC_COLUMNS, metrics_job, simulate_batch
 from ..errors import ValidationError
 from ..params import Config
 
@@ -233,10 +234,25 @@ def monte_carlo(cfg: Config, uncertainty: dict, n: int, seed, *, T: float = 1.0,
     nominal = simulate_batch([cfg], record="metrics", **kw).metrics.iloc[0].to_dict()
     tables = []
     starts = range(0, n, chunk_size)
-    for s in tqdm(starts, desc="monte carlo", unit="chunk", disable=not progress):
-        # the configurations of one chunk at a time: memory stays that of a chunk whatever n
-        tables.append(simulate_batch(_perturbed(cfg, vals[s:s + chunk_size]), record="metrics", lanes=bool(lanes),
-                                     **kw).metrics)
+    # The configurations of one chunk at a time: memory stays that of a few chunks whatever n. A chunk's
+    # compiled run (job.run, without the GIL) goes on in a thread while this one makes and packs the
+    # next chunk's configurations and tabulates the last one's figures: that Python, about 0.13 ms a
+    # run, then uses a core the compiled run leaves idle between chunks.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="monte_carlo") as pool, \
+            tqdm(total=len(starts), desc="monte carlo", unit="chunk", disable=not progress) as bar:
+        last = None  # the chunk running: (its job, its future)
+        for s in starts:
+            job = metrics_job(_perturbed(cfg, vals[s:s + chunk_size]), lanes=bool(lanes), **kw)
+            if last is not None:
+                last[1].result()  # the last chunk's run is over (its error raised here, if it had one)
+            running = (job, pool.submit(job.run))
+            if last is not None:
+                tables.append(last[0].finish().metrics)
+                bar.update()
+            last = running
+        last[1].result()
+        tables.append(last[0].finish().metrics)
+        bar.update()
     wall = _time.perf_counter() - t0
     met = pd.concat(tables, ignore_index=True)
     runs = pd.concat([pd.DataFrame(values), met], axis=1)
