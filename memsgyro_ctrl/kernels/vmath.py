@@ -66,9 +66,11 @@ def vexp(x):
     approximation of ``exp(r)``, ``2^k`` put into the exponent bits in two halves so that the
     subnormal range comes out right). Within 1 ulp of numpy's; NaN stays NaN, overflow gives inf,
     underflow 0."""
-    # selects, not min/max: numba's min and max are branches with NaN tests, which LLVM does not vectorise
-    xc = x if x > -746.0 else -746.0  # noqa: FURB136
-    xc = xc if xc < 710.0 else 710.0  # noqa: FURB136
+    # selects, not min/max: numba's min and max are branches with NaN tests, which LLVM does not vectorise.
+    # Each keeps x where its test is false, so a NaN goes through (to y, whatever k's bits then give):
+    # no test of NaN at the end
+    xc = -746.0 if x < -746.0 else x  # noqa: FURB136
+    xc = 710.0 if xc > 710.0 else xc  # noqa: FURB136
     kr = xc * _INV_LN2 + _ROUND
     k = kr - _ROUND
     ki = _bits(kr) - _bits(_ROUND)
@@ -80,8 +82,7 @@ def vexp(x):
     y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
     k1 = ki >> 1
     y = y * _float((k1 + 1023) << 52) * _float((ki - k1 + 1023) << 52)
-    y = y if x > -745.2 else 0.0
-    return y if x == x else x  # noqa: PLR0124 (NaN)
+    return 0.0 if x < -745.2 else y
 
 
 _L1, _L2, _L3, _L4, _L5, _L6, _L7 = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01,
@@ -114,8 +115,8 @@ def vlog(x):
     hfsq = 0.5 * f * f
     y = k * _LN2_HI - ((hfsq - (s * (hfsq + t2 + t1) + k * _LN2_LO)) - f)
     y = y if x < math.inf else x
-    y = y if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
-    return y if x == x else x  # noqa: PLR0124 (NaN)
+    # NaN fails both tests: NaN; no test of NaN at the end
+    return y if x > 0.0 else (-math.inf if x == 0.0 else math.nan)
 
 
 # ----------------------------------------------------------------------------- lane-wise kernels
