@@ -9,10 +9,10 @@ thread (``parallel=False``); then the wall time against T at B = 100 and against
 then B = 1000 in both modes against the single-thread throughput of the hand-written loop
 (``_baseline.py``), the yardstick of the speed targets (20x sampled, 12x continuous), and beside
 it ``simulate_batch(lanes=True)``, the lane-wise engine (``compiler/_lanes.py``: 32 scenarios at
-once, SIMD across them), with how far its figures are from the scalar engine's; then ROUNDS (5) more
+once, SIMD across them), with how far its figures are from the scalar engine's; then ROUNDS (7) more
 runs of the lane-wise batch, each with the baseline timed right before and right after it, and the
-median of their ratios (the figure to read against the targets: this host's speed changes within
-seconds); its speed-up from one thread to numba's threads, and the lane-wise
+median of their ratios over the rounds whose two baselines agree within 10 % (the figure to read
+against the targets: this host's speed changes within seconds); its speed-up from one thread to numba's threads, and the lane-wise
 reference ``_lanes.py`` (the paper's loop typed out with the scenarios innermost); last, a
 Monte Carlo study of the 1 s study as a user runs it, ``mg.monte_carlo`` (``--mc-runs N``, default
 10,000; 0 skips it), in the sampled mode, in the scalar engine and with ``lanes=True``.
@@ -34,7 +34,9 @@ import memsgyro_ctrl as mg
 
 DT = 1e-4
 #: rounds of the lane-wise batch with the baseline timed around each (_rounds)
-ROUNDS = 5
+ROUNDS = 7
+#: how far the baselines before and after a round may differ for the round to count (_rounds)
+STABLE = 0.1
 
 
 def _cfgs(B, seed=0):
@@ -111,21 +113,32 @@ def _lanes_against(cfg, cd, sampled, thr_base, thr_batch, B=1000, lanes=(16, 64)
 
 def _rounds(baseline, mode, target, rounds=ROUNDS):
     """The lane-wise batch's ratio to the baseline, measured ``rounds`` times with the baseline timed
-    right before and right after each batch (best of 7 each, their mean): this host's speed changes
-    within seconds, and a ratio of two times taken apart can be off by a factor of two."""
+    right before and right after each batch (best of 7 each): this host's speed changes within
+    seconds, and a ratio of two times taken apart can be off by a factor of two. A round counts
+    where the two baselines agree within STABLE (the host's speed did not change across it); the
+    median of those rounds' ratios is the figure to read against the target."""
     from _common import best_of
 
-    ratios = []
+    ratios, stable = [], []
     for _ in range(rounds):
         before = best_of(baseline, repeat=7)[0]
         wl = _wall(_cfgs(1000), 1.0, True, 1, mode, lanes=True)
         after = best_of(baseline, repeat=7)[0]
         ratios.append((1000 / wl) * 0.5 * (before + after))
+        ok = abs(before / after - 1.0) <= STABLE
+        if ok:
+            stable.append(ratios[-1])
         print(f"      round {len(ratios)}: baseline {1 / before:6.1f} before, {1 / after:6.1f} after; lanes=True "
-              f"{1000 / wl:7.1f} scenario-s/s = {ratios[-1]:5.2f}x the baseline's mean")
-    ratios.sort()
-    print(f"      lanes=True against the baseline timed around it, {rounds} rounds: median {ratios[rounds // 2]:5.2f}x, "
-          f"range {ratios[0]:5.2f}-{ratios[-1]:5.2f}x (target {target:.0f}x)")
+              f"{1000 / wl:7.1f} scenario-s/s = {ratios[-1]:5.2f}x the baseline's mean"
+              f"{'' if ok else f' (the baseline moved by more than {STABLE:.0%}: not counted)'}")
+    if stable:
+        stable.sort()
+        print(f"      lanes=True against the baseline timed around it: median {stable[len(stable) // 2]:5.2f}x over the "
+              f"{len(stable)} of {rounds} rounds the host's speed held, range {stable[0]:5.2f}-{stable[-1]:5.2f}x "
+              f"(target {target:.0f}x)")
+    else:
+        print(f"      lanes=True against the baseline timed around it: the host's speed changed in every one of the "
+              f"{rounds} rounds; no ratio to report (target {target:.0f}x)")
 
 
 def main() -> int:
