@@ -47,7 +47,7 @@ from .simulate import (
     structure_diagram,
 )
 
-__all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_row", "simulate_batch"]
+__all__ = ["METRIC_COLUMNS", "RECORDS", "STATUS_NAMES", "BatchResult", "metrics_job", "metrics_row", "simulate_batch"]
 
 RECORDS = ("full", "metrics")
 
@@ -493,12 +493,25 @@ def _prepare(cfgs, T, dt, mode, controller, estimator, quantizer, record, t_from
 
 def metrics_job(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled", controller: str = "ppc",
                 estimator: str = "mlp", quantizer: str | None = "log", *, t_from: float | None = None,
-                divergence_bound: float = 1e9, parallel: bool = True, lanes: bool = False) -> _MetricsJob:
-    """The batch ``simulate_batch(cfgs, ..., record="metrics")`` would run, checked and packed but not
-    run: ``job.run()`` makes the compiled calls (without the GIL), ``job.finish()`` gives the
-    :class:`BatchResult`. For a caller that packs its next batch while one runs."""
+                divergence_bound: float = 1e9, parallel: bool = True, params=None, lanes: bool = False) -> _MetricsJob:
+    """The batch ``simulate_batch(cfgs, ..., record="metrics")`` would run, its arguments checked and
+    its scenarios packed, but not run (the arguments as :func:`simulate_batch` takes them).
+
+    ``job.run()`` makes the compiled calls, which hold no lock of Python's, so that another thread
+    can pack the next batch meanwhile; ``job.finish()`` then gives the :class:`BatchResult`.
+    :func:`memsgyro_ctrl.monte_carlo` runs its chunks so.
+
+    Examples
+    --------
+    >>> import memsgyro_ctrl as mg
+    >>> from memsgyro_ctrl.batch import metrics_job
+    >>> job = metrics_job([mg.presets.paper()], T=0.02, t_from=0.01)
+    >>> job.run()
+    >>> list(job.finish().metrics["status"])
+    ['ok']
+    """
     b = _prepare(cfgs, T, dt, mode, controller, estimator, quantizer, "metrics", t_from, 1, divergence_bound, parallel,
-                 None, lanes)
+                 params, lanes)
     return _MetricsJob(**b.job)
 
 

@@ -194,3 +194,6 @@ def test_a_batch_of_a_diagram_over_parameter_overrides(paper):
         mg.simulate_batch(sys, T=0.05, params=[{"k1": 1.0}, "k1"])
     with pytest.raises(mg.ValidationError, match="params"):
         mg.simulate_batch([paper], T=0.05, params=[{}])
+    job = batch.metrics_job(sys, T=0.05, dt=DT, params=scenarios, t_from=0.02)  # packed, then run
+    job.run()
+    assert job.finish().metrics.equals(met)
