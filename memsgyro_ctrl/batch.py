@@ -312,9 +312,9 @@ def simulate_batch(cfgs, T: float = 1.0, dt: float = 1e-4, mode: str = "sampled"
         job = _MetricsJob(**b.job)
         job.run()
         return job.finish()
-    j = b.job  # the arguments as _prepare normalised them (dt, the bound: floats)
+    j = b.job  # the arguments as _prepare normalised them (dt and the bound floats, t_from's default)
     cd, cfgs, P, X0, uext, info, sampled = b.cd, j["cfgs"], j["P"], j["X0"], j["uext"], j["info"], b.sampled
-    dt, n_steps, divergence_bound = j["dt"], j["n_steps"], j["bound"]
+    dt, n_steps, divergence_bound, t_from = j["dt"], j["n_steps"], j["bound"], j["t_from"]
     idx, lo, hi, on = j["lim"]
     B, (c, e, q) = len(cfgs), b.label
 

@@ -60,9 +60,10 @@ def test_metrics_in_the_loop_equal_metrics_of_single_runs(scenarios, mode, struc
         assert row["steady_points"] == int(res.window(T_FROM).sum())
 
 
-def test_metrics_table_equals_the_table_of_full_records(scenarios):
-    full = mg.simulate_batch(scenarios, T=T, dt=DT, mode="sampled", t_from=T_FROM, record="full").metrics
-    met = mg.simulate_batch(scenarios, T=T, dt=DT, mode="sampled", t_from=T_FROM, record="metrics").metrics
+@pytest.mark.parametrize("t_from", [T_FROM, None], ids=["t_from given", "t_from by default"])
+def test_metrics_table_equals_the_table_of_full_records(scenarios, t_from):
+    full = mg.simulate_batch(scenarios, T=T, dt=DT, mode="sampled", t_from=t_from, record="full").metrics
+    met = mg.simulate_batch(scenarios, T=T, dt=DT, mode="sampled", t_from=t_from, record="metrics").metrics
     for col in batch.METRIC_COLUMNS:
         a, b = full[col].to_numpy(), met[col].to_numpy()
         if a.dtype.kind == "f":
