@@ -12,7 +12,14 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from memsgyro_ctrl.compiler._lanes import LANE_FASTMATH
-from memsgyro_ctrl.kernels.estimators import GRID_LANES, grid_gauss_sum, grid_lanes_ok, grid_walk_ok
+from memsgyro_ctrl.kernels import estimators as _est
+from memsgyro_ctrl.kernels.estimators import (
+    GRID_LANES,
+    grid_gauss_sum,
+    grid_lanes_ok,
+    grid_walk_ok,
+    walk_factors,
+)
 from memsgyro_ctrl.kernels.estimators import grid_gauss_sum_lanes as _grid_lanes
 from memsgyro_ctrl.kernels.vmath import lanewise, vexp, vlog
 
@@ -107,7 +114,7 @@ def test_the_fixed_width_grid_sum_is_the_direct_sum(xp, xv, n, width, c0, d):
     assume(grid_lanes_ok(n, kappa, d))  # the grids the lane form is for (narrower ones: the scalar engine)
     c = c0 + d * np.arange(n)
     direct = float(np.sum(np.exp(-kappa * ((xp - c) ** 2 + (xv - c) ** 2))))
-    got = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)  # compiled: q / 0 is inf there, unused
+    got = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, walk_factors(n, q))
     assert got == pytest.approx(direct, rel=1e-12, abs=1e-290)  # abs: a subnormal first term
 
 
@@ -125,6 +132,28 @@ def test_lanewise_kernels_are_the_toolbox_kernels_with_another_exp_and_log():
                                                                             rel=4e-16)
 
 
+_walk_start = lanewise(_est._walk_start)
+
+
+@numba.njit
+def _masked_walk(x_p, x_v, n, c0, d, kappa, q):
+    """The lane form's walk with the step tested against n instead of its factors (a reference)."""
+    s, r = _walk_start(x_p, x_v, float(n), c0, d, kappa)
+    g = s
+    for k in range(1, n):
+        g *= r
+        r *= q
+        s += g
+    return s
+
+
+def test_walk_factors_are_q_until_the_grids_last_node_then_zero():
+    for n in range(2, GRID_LANES + 1):
+        w = walk_factors(n, 0.3)
+        assert w.shape == (GRID_LANES - 1,)
+        assert list(w) == [0.3] * (n - 2) + [0.0] * (GRID_LANES + 1 - n)
+
+
 def test_the_lane_form_is_the_scalar_grid_sum(paper):
     rng = np.random.default_rng(5)
     checked = refused = 0
@@ -139,8 +168,9 @@ def test_the_lane_form_is_the_scalar_grid_sum(paper):
             continue
         checked += 1
         a = grid_gauss_sum(xp, xv, n, c0, d, kappa, q)
-        b = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, q)
+        b = grid_gauss_sum_lanes(xp, xv, float(n), c0, d, kappa, walk_factors(n, q))
         assert b == pytest.approx(a, rel=1e-14, abs=1e-290)  # the same walk, vexp for exp
+        assert b == _masked_walk(xp, xv, n, c0, d, kappa, q)  # zeros past the end: the n terms' sum exactly
     assert checked > 1500 and refused > 100  # both sides of grid_lanes_ok drawn
 
 
@@ -163,7 +193,8 @@ def test_grid_lanes_ok_asks_the_walks_first_term_to_stay_within_1e30_of_the_peak
     for m in (c0 + 4.5 * d, c0 + 5 * d, c0 + 4 * d, c0 + 4.4 * d):
         c = c0 + d * np.arange(n)
         direct = float(np.sum(np.exp(-2.0 * kappa * (m - c) ** 2)))
-        assert grid_gauss_sum_lanes(m, m, float(n), c0, d, kappa, q) == pytest.approx(direct, rel=1e-13)
+        assert grid_gauss_sum_lanes(m, m, float(n), c0, d, kappa, walk_factors(n, q)) == pytest.approx(direct,
+                                                                                            rel=1e-13)
         assert grid_gauss_sum(m, m, n, c0, d, kappa, q) == pytest.approx(direct, rel=1e-13)
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
 from ..kernels.estimators import (
+    GRID_LANES,
     basis,
     basis_sq_norm,
     diagonal_grid,
@@ -24,6 +25,7 @@ from ..kernels.estimators import (
     mlp_rate,
     rbf_output,
     rbf_rate,
+    walk_factors,
 )
 from ..kernels.vmath import lane_form
 from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
@@ -33,20 +35,26 @@ NAMES = ("centers", "width", "Gamma", "kappa")
 
 
 def layout(n: int) -> ParamLayout:
-    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), grid(7), centers(2n)]``.
+    """``p`` of an estimator of ``n`` nodes: ``[n, width, Gamma(2), kappa(2), grid(7), walk(GRID_LANES - 1),
+    centers(2n)]``.
 
     ``grid`` is derived from the centres and the width by :func:`pack`: ``[1, c0, d, q(1/b^2),
     q(2/b^2), 1/b^2, 2/b^2]`` when the centres are the even diagonal grid ``(c0 + j d, c0 + j d)``
     (the toolbox's default; the basis then follows a recurrence in j, two ``exp`` per evaluation
     instead of n, :func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum`), else zeros (the
     direct sum over any centres). ``1/b^2`` and ``2/b^2`` are the very numbers the kernels would
-    compute from ``width`` (the same division in double precision), computed once.
+    compute from ``width`` (the same division in double precision), computed once. ``walk`` is the
+    lane-wise engine's form of the node count: the factors of the grid sum's walk of a fixed length,
+    :func:`~memsgyro_ctrl.kernels.estimators.walk_factors` (zeros off the grid, or beyond
+    ``GRID_LANES`` nodes, where the lane form is not used).
     """
-    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("grid", 7), ("centers", 2 * n))
+    return ParamLayout(("n", 1), ("width", 1), ("Gamma", 2), ("kappa", 2), ("grid", 7), ("walk", GRID_LANES - 1),
+                       ("centers", 2 * n))
 
 
 _L1 = layout(1)
-_N, _WIDTH, _GAMMA, _KAPPA, _GRID, _CENTERS = _L1.n, _L1.width, _L1.Gamma, _L1.kappa, _L1.grid, _L1.centers
+_N, _WIDTH, _GAMMA, _KAPPA, _GRID, _WALK, _CENTERS = (_L1.n, _L1.width, _L1.Gamma, _L1.kappa, _L1.grid, _L1.walk,
+                                                      _L1.centers)
 
 
 def grid_of(centers, width) -> np.ndarray:
@@ -59,10 +67,18 @@ def grid_of(centers, width) -> np.ndarray:
     return np.array([1.0, c0, d, grid_ratio_step(1.0 / b2, d), grid_ratio_step(2.0 / b2, d), 1.0 / b2, 2.0 / b2])
 
 
+def walk_of(n: int, grid: np.ndarray) -> np.ndarray:
+    """The ``walk`` field of :func:`layout` for ``n`` nodes and the ``grid`` field :func:`grid_of` gave."""
+    if grid[0] == 0.0 or not 2 <= n <= GRID_LANES:
+        return np.zeros(GRID_LANES - 1)
+    return walk_factors(n, grid[4])
+
+
 def pack(cfg) -> np.ndarray:
     e = cfg.estimator
+    grid = grid_of(e.centers, e.width)
     return layout(e.n_nodes).pack({"n": e.n_nodes, "width": e.width, "Gamma": e.Gamma, "kappa": e.kappa,
-                                   "grid": grid_of(e.centers, e.width), "centers": e.centers})
+                                   "grid": grid, "walk": walk_of(e.n_nodes, grid), "centers": e.centers})
 
 
 @kernel
@@ -88,7 +104,8 @@ def _hsq_lanes(x_p, x_v, p):
     (:func:`~memsgyro_ctrl.kernels.estimators.grid_gauss_sum_lanes`). Only for the even diagonal
     grid of at most ``GRID_LANES`` nodes: :func:`hsq_lanes_ok` says which ``p``."""
     # the node count as the float it is in p: an int conversion keeps LLVM from vectorising the loop
-    return grid_gauss_sum_lanes(x_p, x_v, p[_N], p[_GRID + 1], p[_GRID + 2], p[_GRID + 6], p[_GRID + 4])
+    return grid_gauss_sum_lanes(x_p, x_v, p[_N], p[_GRID + 1], p[_GRID + 2], p[_GRID + 6],
+                                p[_WALK:_WALK + GRID_LANES - 1])
 
 
 def hsq_lanes_ok(p) -> bool:

@@ -176,19 +176,31 @@ GRID_LANES = 10
 
 
 @kernel(inline=True)
-def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, q):
+def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, w):
     """:func:`grid_gauss_sum`'s single walk with a fixed number of steps, for a loop over scenarios
-    to vectorise: ``GRID_LANES - 1`` steps, the terms past the grid's end masked to zero; no
-    branch, no division, no loop of varying length. The same terms in the same order as the single
-    walk (``n`` is the node count as a float: an int conversion keeps LLVM from vectorising). For
-    the grids :func:`grid_lanes_ok` accepts."""
+    to vectorise: ``GRID_LANES - 1`` steps, no branch, no division, no loop of varying length.
+    ``w = walk_factors(n, q)``: the ratio is multiplied by ``q`` while the next term is in the grid,
+    then by 0, so that every term past the grid's end is 0 exactly (no test of the step against
+    ``n``: a comparison and a mask a step less, on the pipes the multiplies use). The same terms in
+    the same order as the single walk, and the same sum bit for bit (a zero added changes nothing).
+    ``n`` is the node count as a float (an int conversion keeps LLVM from vectorising). For the
+    grids :func:`grid_lanes_ok` accepts."""
     s, r = _walk_start(x_p, x_v, n, c0, d, kappa)
     g = s
     for k in range(1, GRID_LANES):
         g *= r
-        r *= q
-        s += g if k < n else 0.0
+        r *= w[k - 1]
+        s += g
     return s
+
+
+def walk_factors(n: int, q: float) -> np.ndarray:
+    """The ``GRID_LANES - 1`` factors of :func:`grid_gauss_sum_lanes`'s walk for a grid of ``n``
+    nodes (``2 <= n <= GRID_LANES``) and the step ``q`` of its ratios: ``q`` at the first ``n - 2``
+    steps, then 0 (the ratio to the term past the last node). Plain Python, for packers."""
+    w = np.zeros(GRID_LANES - 1)
+    w[:max(int(n) - 2, 0)] = q
+    return w
 
 
 def grid_lanes_ok(n, kappa, d) -> bool:
