@@ -14,7 +14,7 @@ per instruction. Three things make those loops vectorise (the toolbox's lane-wis
   the toolbox's, equation by equation;
 - the grid sum of the basis (11) in the toolbox's form with a fixed number of terms and no branch
   (``kernels.estimators.grid_gauss_sum_lanes``): one walk from the end node nearer the peak to the
-  other end, the terms past the grid's end masked to zero.
+  other end, the terms past the grid's end zero (the walk's factors).
 
 The quantizer's table search (a loop of varying length) stays a scalar loop over the lanes, once
 per step in the sampled mode and at every stage in the continuous one.
@@ -48,6 +48,8 @@ _vel = lanewise(velocity_rate)
 
 #: The grid sum's walks, each this long at most: grids of up to GRID_MAX nodes.
 GRID_MAX = _est.GRID_LANES
+#: Where the walk's factors start in ``grid``: after the fused loop's grid ``[n, c0, d, kappa, q, rho_0(2)]``.
+WALK = 7
 #: The toolbox's fixed-width grid sum (its lane form of the basis (11)), lane-wise.
 grid_gauss_sum_lanes = lanewise(_est.grid_gauss_sum_lanes)
 
@@ -60,7 +62,7 @@ def _axis(xp, xv, ab, W, xpd, xpd_dot, rho, rho_dot, C, b, l, n, grid, law):
     whose values do not outlive an iteration."""
     e_p, zeta, _z, alpha = _ppc(xp, xpd, xpd_dot, rho, rho_dot, C[b + 10, l], C[b + 9, l], C[b + 19, l])  # (12)-(26)
     abd = _dsc(alpha, ab, C[b + 18, l])  # (27)
-    hsq = grid_gauss_sum_lanes(xp, xv, n, grid[1], grid[2], grid[3], grid[4])  # (11)
+    hsq = grid_gauss_sum_lanes(xp, xv, n, grid[1], grid[2], grid[3], grid[WALK:WALK + GRID_MAX - 1])  # (11)
     ev = xv - ab
     wd = _mlp_rate(W, ev, hsq, C[b + 16, l], C[b + 17, l])  # (23)
     u = 0.0
@@ -193,4 +195,7 @@ def lanes_inputs(cfgs):
     if not _est.grid_lanes_ok(int(grid[0]), grid[3], grid[2]):
         raise ValueError(f"the lanes' grid sum takes at most {GRID_MAX} nodes, of Gaussians that overlap "
                          "(kernels.estimators.grid_lanes_ok)")
+    # the fused loop's grid, then the factors of the lane form's walk (kernels.estimators.walk_factors)
+    assert grid.size == WALK
+    grid = np.concatenate([grid, _est.walk_factors(int(grid[0]), grid[4])])
     return np.ascontiguousarray(np.stack(cols, axis=1)), grid, tabs
