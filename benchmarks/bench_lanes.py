@@ -14,6 +14,13 @@ The lane-wise module of the paper's loop (``compiler/_lanes.py``, 32 scenarios a
    the full run minus a copy gives is what that part costs inside the loop. The copies compute
    other numbers (a part taken out leaves its signals as they were); only their time is read.
 
+Before them, part 0: the straight-line ``vexp`` and ``vlog`` in a loop over 32 lanes (four
+independent calls a lane), ns a lane-call, and in cycles for one call on a vector of four lanes at
+the clock a chain of dependent additions gives (three cycles each on Zen 3): what the estimator's
+four ``exp`` and the PPC block's two ``log`` a lane cost at most, set against the lane functions of
+part 1. Their loops are compiled with ``error_model="numpy"``, as the engine's are: under numba's
+default model the test of a division by zero in ``vexp`` keeps a loop from vectorising.
+
 The copies are compiled here without numba's cache (about 35 s each). Timings of small loops
 alone are optimistic (their data stays in the first-level cache); the differences of part 2 are
 the figures to read, to about 15 ns a lane-step on this shared machine.
@@ -102,8 +109,70 @@ def _without_call(src: str, fn: str, call: str) -> str:
     return src[:i] + body + src[j:]
 
 
+_VM_SRC = """
+import numba
+from memsgyro_ctrl.compiler._stack import data_pointer
+from memsgyro_ctrl.kernels.vmath import vexp, vlog
+
+@numba.njit(fastmath={"contract"}, error_model="numpy")
+def four_exp(Xa, Ya):
+    X = numba.carray(data_pointer(Xa), (4, 32))
+    Y = numba.carray(data_pointer(Ya), (4, 32))
+    for l in range(32):
+        Y[0, l] = vexp(X[0, l])
+        Y[1, l] = vexp(X[1, l])
+        Y[2, l] = vexp(X[2, l])
+        Y[3, l] = vexp(X[3, l])
+
+@numba.njit(fastmath={"contract"}, error_model="numpy")
+def four_log(Xa, Ya):
+    X = numba.carray(data_pointer(Xa), (4, 32))
+    Y = numba.carray(data_pointer(Ya), (4, 32))
+    for l in range(32):
+        Y[0, l] = vlog(X[0, l])
+        Y[1, l] = vlog(X[1, l])
+        Y[2, l] = vlog(X[2, l])
+        Y[3, l] = vlog(X[3, l])
+
+@numba.njit
+def repeat(f, X, Y, R):
+    for r in range(R):
+        f(X, Y)
+
+@numba.njit
+def add_chain(n, x):
+    s = x
+    for i in range(n):
+        s = s + 1e-300
+        s = s + 1e-300
+        s = s + 1e-300
+        s = s + 1e-300
+    return s
+"""
+
+
+def _vector_math() -> None:
+    """Part 0: ``vexp`` and ``vlog`` alone in a loop over 32 lanes."""
+    g: dict = {}
+    exec(_VM_SRC, g)  # noqa: S102 (the benchmark's own text)
+    g["add_chain"](10, 1.0)
+    chain = min(_timed(g["add_chain"], 25_000_000, 1.0) for _ in range(5))
+    ghz = 3 * 4 * 25_000_000 / chain / 1e9  # four dependent additions an iteration, three cycles each
+    print(f"\n-- vexp and vlog alone, 32 lanes, four independent calls a lane (best of 7 runs of {R * 10}), "
+          f"at {ghz:.2f} GHz (a chain of dependent additions)")
+    rng = np.random.default_rng(0)
+    Y = np.zeros((4, 32))
+    for name, f, X in (("vexp", g["four_exp"], rng.uniform(-30.0, 1.0, (4, 32))),
+                       ("vlog", g["four_log"], rng.uniform(0.1, 10.0, (4, 32)))):
+        g["repeat"](f, X, Y, 1)
+        best = min(_timed(g["repeat"], f, X, Y, R * 10) for _ in range(7))
+        per = best / (R * 10) / (4 * 32)
+        print(f"   {name}   {per * 1e9:5.2f} ns a lane-call   {per * 4 * ghz * 1e9:5.1f} cycles a call on a vector of four")
+
+
 def main() -> int:
     header("the lane-wise engine's parts, the paper's loop, 32 lanes, one thread")
+    _vector_math()
     cfg = mg.presets.paper()
     cd = structure_diagram(cfg)
     lm = lane_module(cd)
