@@ -35,6 +35,7 @@ import sys
 import tempfile
 import time
 
+import numba
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -44,6 +45,8 @@ from _common import header
 import memsgyro_ctrl as mg
 from memsgyro_ctrl.batch import _metric_signals, pack_batch
 from memsgyro_ctrl.compiler import compile_interleaved, lane_module, lane_source
+from memsgyro_ctrl.compiler._stack import data_pointer
+from memsgyro_ctrl.kernels.vmath import vexp, vlog
 from memsgyro_ctrl.simulate import structure_diagram
 
 R = 2000
@@ -109,63 +112,54 @@ def _without_call(src: str, fn: str, call: str) -> str:
     return src[:i] + body + src[j:]
 
 
-_VM_SRC = """
-import numba
-from memsgyro_ctrl.compiler._stack import data_pointer
-from memsgyro_ctrl.kernels.vmath import vexp, vlog
+def _four_calls(f):
+    """A loop over 32 lanes making four independent calls of ``f`` a lane (``error_model="numpy"``,
+    as the engine's lane loops: under numba's default model the test of a division by zero in
+    ``vexp`` keeps the loop from vectorising)."""
+    @numba.njit(fastmath={"contract"}, error_model="numpy")
+    def four(Xa, Ya):
+        X = numba.carray(data_pointer(Xa), (4, 32))
+        Y = numba.carray(data_pointer(Ya), (4, 32))
+        for l in range(32):
+            Y[0, l] = f(X[0, l])
+            Y[1, l] = f(X[1, l])
+            Y[2, l] = f(X[2, l])
+            Y[3, l] = f(X[3, l])
+    return four
 
-@numba.njit(fastmath={"contract"}, error_model="numpy")
-def four_exp(Xa, Ya):
-    X = numba.carray(data_pointer(Xa), (4, 32))
-    Y = numba.carray(data_pointer(Ya), (4, 32))
-    for l in range(32):
-        Y[0, l] = vexp(X[0, l])
-        Y[1, l] = vexp(X[1, l])
-        Y[2, l] = vexp(X[2, l])
-        Y[3, l] = vexp(X[3, l])
-
-@numba.njit(fastmath={"contract"}, error_model="numpy")
-def four_log(Xa, Ya):
-    X = numba.carray(data_pointer(Xa), (4, 32))
-    Y = numba.carray(data_pointer(Ya), (4, 32))
-    for l in range(32):
-        Y[0, l] = vlog(X[0, l])
-        Y[1, l] = vlog(X[1, l])
-        Y[2, l] = vlog(X[2, l])
-        Y[3, l] = vlog(X[3, l])
 
 @numba.njit
-def repeat(f, X, Y, R):
-    for r in range(R):
+def _repeat(f, X, Y, R):
+    for _ in range(R):
         f(X, Y)
 
+
 @numba.njit
-def add_chain(n, x):
+def _add_chain(n, x):
+    """Four dependent additions an iteration: three cycles each on Zen 3 (the clock, read back)."""
     s = x
-    for i in range(n):
+    for _ in range(n):
         s = s + 1e-300
         s = s + 1e-300
         s = s + 1e-300
         s = s + 1e-300
     return s
-"""
 
 
 def _vector_math() -> None:
     """Part 0: ``vexp`` and ``vlog`` alone in a loop over 32 lanes."""
-    g: dict = {}
-    exec(_VM_SRC, g)  # noqa: S102 (the benchmark's own text)
-    g["add_chain"](10, 1.0)
-    chain = min(_timed(g["add_chain"], 25_000_000, 1.0) for _ in range(5))
-    ghz = 3 * 4 * 25_000_000 / chain / 1e9  # four dependent additions an iteration, three cycles each
+    _add_chain(10, 1.0)
+    chain = min(_timed(_add_chain, 25_000_000, 1.0) for _ in range(5))
+    ghz = 3 * 4 * 25_000_000 / chain / 1e9
     print(f"\n-- vexp and vlog alone, 32 lanes, four independent calls a lane (best of 7 runs of {R * 10}), "
           f"at {ghz:.2f} GHz (a chain of dependent additions)")
     rng = np.random.default_rng(0)
     Y = np.zeros((4, 32))
-    for name, f, X in (("vexp", g["four_exp"], rng.uniform(-30.0, 1.0, (4, 32))),
-                       ("vlog", g["four_log"], rng.uniform(0.1, 10.0, (4, 32)))):
-        g["repeat"](f, X, Y, 1)
-        best = min(_timed(g["repeat"], f, X, Y, R * 10) for _ in range(7))
+    for name, fn, X in (("vexp", vexp, rng.uniform(-30.0, 1.0, (4, 32))),
+                        ("vlog", vlog, rng.uniform(0.1, 10.0, (4, 32)))):
+        f = _four_calls(fn)
+        _repeat(f, X, Y, 1)
+        best = min(_timed(_repeat, f, X, Y, R * 10) for _ in range(7))
         per = best / (R * 10) / (4 * 32)
         print(f"   {name}   {per * 1e9:5.2f} ns a lane-call   {per * 4 * ghz * 1e9:5.1f} cycles a call on a vector of four")
 
