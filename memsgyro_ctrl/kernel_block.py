@@ -282,12 +282,13 @@ def _is_kernel(fn) -> bool:
 def kernel_identity(fn) -> str:
     """A digest of a kernel's code (its source and those of the compiled functions it calls, and
     the lane form of each, :func:`~memsgyro_ctrl.kernels.vmath.lane_form` and
-    :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`).
+    :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`, and its lane passes,
+    :func:`~memsgyro_ctrl.kernels.vmath.lane_passes`).
 
     Part of the compiled diagram's cache key: editing a kernel or its lane form recompiles,
     changing a parameter never does.
     """
-    from .kernels.vmath import _GRID_LANE_FORMS, _LANE_FORMS
+    from .kernels.vmath import _GRID_LANE_FORMS, _LANE_FORMS, _LANE_PASSES
 
     seen = set()
     h = hashlib.sha256()
@@ -317,6 +318,11 @@ def kernel_identity(fn) -> str:
             form = forms.get(py)
             if form is not None:
                 visit(form)
+        lp = _LANE_PASSES.get(py)
+        if lp is not None:
+            h.update(f"passes scratch={lp[1]} interleave={lp[2]}".encode())
+            for pass_ in lp[0]:
+                visit(pass_)
 
     visit(fn)
     return h.hexdigest()[:20]

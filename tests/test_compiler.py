@@ -229,6 +229,18 @@ def test_a_kernels_lane_form_and_vmath_are_part_of_the_cache_key(paper, monkeypa
     monkeypatch.undo()
     assert kernel_identity(disturbance_grid_out) == before
 
+    # and its lane passes: another pass, another scratch size
+    from memsgyro_ctrl.blocks.ppc import _out_alpha, _out_ratios, _out_transform, out_given_funnel
+
+    before = kernel_identity(out_given_funnel)
+    monkeypatch.setitem(vmath._LANE_PASSES, out_given_funnel.py_func,
+                        ((_out_ratios, _out_transform, _out_ratios), 2, 1))
+    assert kernel_identity(out_given_funnel) != before
+    monkeypatch.setitem(vmath._LANE_PASSES, out_given_funnel.py_func, ((_out_ratios, _out_transform, _out_alpha), 3, 1))
+    assert kernel_identity(out_given_funnel) != before
+    monkeypatch.undo()
+    assert kernel_identity(out_given_funnel) == before
+
     cd = mg.compile(mg.build_closed_loop(paper))
     lm = comp.lane_module(cd)
     assert os.path.basename(lm.__file__) == f"lanes_{cd.key}_{comp._vmath_digest()}.py"

@@ -247,8 +247,8 @@ def test_a_diverged_lane_is_reported_as_simulate_reports_it(paper, bound):
 
 
 def test_the_estimators_lane_loop_is_compiled_interleaved(paper):
-    """The grid sum's lane form asks for two vectors of scenarios side by side
-    (``vmath.lane_form(interleave=2)``): the module names the estimator's lane function, and only it,
+    """The estimator's lane passes ask for two vectors of scenarios side by side
+    (``vmath.lane_passes(interleave=2)``): the module names the estimator's lane function, and only it,
     in ``INTERLEAVE``, and ``lane_module`` compiles it for the lane functions' argument types before
     any loop calls it (the loops then link that code, as their own calls use the same types)."""
     import ast
@@ -265,11 +265,14 @@ def test_the_estimators_lane_loop_is_compiled_interleaved(paper):
     assert list(il.values()) == [2]
     (name,) = il
     body = src[src.index(f"def {name}("):src.index("\n\n\n", src.index(f"def {name}("))]
-    assert f"k{est}_out(" in body and f"k{est}_rhs(" not in body
+    # the estimator's output, in its three lane passes (vmath.lane_passes), each a loop of its own
+    calls = [f"k{est}_out_{j}(" for j in range(3)]
+    assert all(c in body for c in calls) and f"k{est}_rhs(" not in body
+    assert body.count("    for l in range(LANES):") == 3
     for other in re.findall(r"^def (lanes_\d+)\(", src, flags=re.MULTILINE):
         if other != name:
             o = src[src.index(f"def {other}("):src.index("\n\n\n", src.index(f"def {other}("))]
-            assert f"k{est}_out(" not in o
+            assert not any(c in o for c in calls) and f"k{est}_out(" not in o
     lm = compiler.lane_module(cd)
     assert lm.INTERLEAVE == il
     assert compiler._lane_signature() in getattr(lm, name).overloads

@@ -12,7 +12,7 @@ import pytest
 
 import memsgyro_ctrl as mg
 from memsgyro_ctrl import batch
-from memsgyro_ctrl.kernels.vmath import grid_lane_form, lane_form
+from memsgyro_ctrl.kernels.vmath import grid_lane_form, lane_form, lane_passes
 from memsgyro_ctrl.signals import vec
 
 T, DT, T_FROM = 0.03, 1e-4, 0.015
@@ -204,3 +204,95 @@ def test_a_users_grid_lane_form(paper, mode):
         _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=mode == "sampled")
     assert lanes.metrics["steady_std[0]"].nunique() == 6
     np.testing.assert_allclose(om.output(0.3, [], []), [0.1 + 0.02 * math.sin(9.0 * 0.3)], rtol=1e-15)
+
+
+# ----------------------------------------------------------------------------- a user's lane passes
+@numba.njit
+def _ripple_exponent(u, b):
+    return -(u / b) * (u / b)
+
+
+@numba.njit
+def _ripple(u, e, a):
+    return u * (1.0 + a * e)
+
+
+@numba.njit
+def ripple_out(t, x, u, p, y):
+    """u_q = u (1 + a exp(-(u/b)^2)), per axis: a gain that rises near zero."""
+    for i in range(2):
+        y[i] = _ripple(u[i], math.exp(_ripple_exponent(u[i], p[1])), p[0])
+
+
+@numba.njit
+def _ripple_pass0(t, x, u, p, y, s):
+    for i in range(2):
+        s[i] = _ripple_exponent(u[i], p[1])
+
+
+@numba.njit
+def _ripple_pass1(t, x, u, p, y, s):
+    for i in range(2):
+        s[i] = math.exp(s[i])
+
+
+@numba.njit
+def _ripple_pass2(t, x, u, p, y, s):
+    for i in range(2):
+        y[i] = _ripple(u[i], s[i], p[0])
+
+
+lane_passes(ripple_out, (_ripple_pass0, _ripple_pass1, _ripple_pass2), scratch=2)
+
+
+@numba.njit
+def ripple_whole_out(t, x, u, p, y):
+    """ripple_out without lane passes: the lane-wise engine runs it in one loop."""
+    for i in range(2):
+        y[i] = _ripple(u[i], math.exp(_ripple_exponent(u[i], p[1])), p[0])
+
+
+@pytest.mark.parametrize("mode", ["sampled", "continuous"])
+def test_a_users_lane_passes(paper, mode):
+    """A user's block whose kernel has lane passes, in one file: the lane-wise module runs the passes,
+    each in a loop of its own, with the statements that gather the block's inputs before the first;
+    the lanes give the scalar engine's figures (which runs the kernel itself), and python-control's
+    view is the kernel."""
+    import re
+
+    from memsgyro_ctrl import compiler
+
+    q = mg.kernel_block(ripple_out, inputs=vec("u"), outputs=vec("u_q"), params={"a": 0.2, "b": 0.5},
+                        name="quant")
+    sys = mg.build_closed_loop(paper, quantizer=q)
+    cd = mg.compile(sys)
+    qi = next(bi for bi, b in enumerate(cd.plan.blocks) if b.name == "quant")
+    assert compiler.lane_passed(cd)[(qi, "out")] == (3, 2)
+    src = compiler.lane_source(cd)
+    (fn,) = {m.group(1) for m in re.finditer(rf"def (lanes_\d+)\([^\n]*\n(?:(?!\n\n\n).)*?k{qi}_out_0\(", src,
+                                              flags=re.DOTALL)}
+    body = src[src.index(f"def {fn}("):src.index("\n\n\n", src.index(f"def {fn}("))]
+    loops = body.split("    for l in range(LANES):\n")[1:]
+    assert len(loops) == 3
+    assert re.search(r"U\[\d+, l\] = Y\[\d+, l\]", loops[0]) and f"k{qi}_out_0(" in loops[0]
+    assert [f"k{qi}_out_{j}(" in loops[j] for j in range(3)] == [True] * 3
+    assert "SC[0:2, l]" in loops[2] and f"k{qi}_out(" not in body
+    params = [{"a": a, "b": b} for a, b in ((0.1, 20.0), (0.2, 50.0), (-0.2, 500.0))]  # b near |u|: it matters
+    kw = {"T": T, "dt": DT, "record": "metrics", "t_from": T_FROM, "params": params, "mode": mode}
+    lanes = mg.simulate_batch(sys, lanes=True, **kw)
+    scalar = mg.simulate_batch(sys, **kw)
+    whole = mg.simulate_batch(mg.build_closed_loop(paper, quantizer=mg.kernel_block(
+        ripple_whole_out, inputs=vec("u"), outputs=vec("u_q"), params={"a": 0.2, "b": 0.5}, name="quant")),
+        lanes=True, **kw)
+    assert lanes.info["lanes"] == whole.info["lanes"] == 3
+    # the passes are the kernel in the lanes bit for bit (the same operations in the same order)
+    for col in batch.METRIC_COLUMNS:
+        np.testing.assert_array_equal(lanes.metrics[col].to_numpy(), whole.metrics[col].to_numpy(), err_msg=col)
+    # and the scalar engine's figures to 1e-6: without a quantizer's levels this loop is as sensitive
+    # to rounding as test_a_users_block_runs_lane_wise_from_the_same_file's (up to 1.3e-8 here, in the
+    # continuous mode, between the lanes' vexp and multiply-adds and the scalar engine's arithmetic)
+    for b in range(3):
+        _same(lanes.metrics.iloc[b], scalar.metrics.iloc[b], exact_counts=False, rel=1e-6)
+    assert lanes.metrics["steady_std[0]"].nunique() == 3
+    np.testing.assert_allclose(q.output(0.0, [], [0.1, -0.4]),
+                               [0.1 * (1 + 0.2 * math.exp(-0.04)), -0.4 * (1 + 0.2 * math.exp(-0.64))], rtol=1e-15)

@@ -287,3 +287,85 @@ def test_grid_lane_form_refuses_what_is_not_a_grid_kernel_and_its_form():
             vmath.grid_lane_form(grid)(form)
         assert err.value.parameter == "grid_lane_form" and "numba.njit" in str(err.value)
     assert vmath.grid_lanes(grid) is None  # nothing registered by the refusals
+
+
+# ----------------------------------------------------------------------------- lane passes
+def _run_passes(passes, t, x, u, p, y, scratch):
+    s = np.zeros(scratch)
+    for f in passes:
+        f(t, x, u, p, y, s)
+
+
+@pytest.mark.parametrize("lanes", [False, True])
+def test_the_estimators_and_the_ppcs_lane_passes_are_their_kernels(paper, lanes):
+    """Run in their order for one scenario, the passes of the estimator's ``mlp_out`` and of the PPC
+    block's ``out_given_funnel`` give those kernels' outputs bit for bit: compiled as the scalar engine
+    compiles (the library's exp and log) and lane-wise (vexp and vlog in both), on random inputs,
+    the funnel's guard included (zeta beyond the funnel)."""
+    import importlib
+
+    from memsgyro_ctrl.blocks import estimators as be
+    from memsgyro_ctrl.kernels import vmath
+
+    bp = importlib.import_module("memsgyro_ctrl.blocks.ppc")  # the module (the package's ppc is its function)
+    rng = np.random.default_rng(5)
+    p_est = be.pack(paper)
+    p_ppc = bp.pack(paper)
+    form = lanewise if lanes else (lambda k: k)
+    for of, p, nu, ny, nx in ((be.mlp_out, p_est, 6, 4, 2), (bp.out_given_funnel, p_ppc, 10, 8, 0)):
+        passes, scratch, _ = vmath.lane_passes_of(of)
+        for _ in range(300):
+            u = rng.uniform(-3.0, 3.0, nu)
+            if of is bp.out_given_funnel:
+                u[6:8] = rng.uniform(0.05, 2.0, 2)  # rho > 0
+            x = rng.normal(size=nx)
+            y1, y2 = np.zeros(ny), np.full(ny, np.nan)
+            form(of)(0.1, x, u, p, y1)
+            _run_passes([form(f) for f in passes], 0.1, x, u, p, y2, scratch)
+            np.testing.assert_array_equal(y2, y1)
+
+
+def test_lane_passes_refuse_what_is_not_a_kernel_and_its_passes():
+    import memsgyro_ctrl as mg
+    from memsgyro_ctrl.blocks.estimators import mlp_out, mlp_rhs
+    from memsgyro_ctrl.blocks.ppc import out_given_funnel
+    from memsgyro_ctrl.kernels import vmath
+
+    @numba.njit
+    def of(t, x, u, p, y):
+        y[0] = u[0]
+
+    @numba.njit
+    def pa(t, x, u, p, y, s):
+        s[0] = u[0]
+
+    @numba.njit
+    def pb(t, x, u, p, y, s):
+        y[0] = s[0]
+
+    @numba.njit
+    def five(t, x, u, p, y):
+        pass
+
+    def plain(t, x, u, p, y, s):  # not compiled
+        pass
+
+    cases = [((plain, (pa, pb), 1), "lane_passes(of)"), ((of, (pa,), 1), "lane_passes(passes)"),
+             ((of, pa, 1), "lane_passes(passes)"), ((of, (pa, five), 1), "lane_passes(passes)[1]"),
+             ((of, (plain, pb), 1), "lane_passes(passes)[0]"), ((of, (pa, pb), 0), "lane_passes(scratch)"),
+             ((of, (pa, pb), 33), "lane_passes(scratch)"), ((of, (pa, pb), 2.0), "lane_passes(scratch)")]
+    for args, name in cases:
+        with pytest.raises(mg.ValidationError) as err:
+            vmath.lane_passes(*args)
+        assert err.value.parameter == name
+    with pytest.raises(mg.ValidationError) as err:
+        vmath.lane_passes(of, (pa, pb), 1, interleave=5)
+    assert err.value.parameter == "lane_passes(interleave)"
+    assert vmath.lane_passes_of(of) is None  # nothing registered by the refusals
+    assert vmath.lane_passes(of, [pa, pb], 1) == (pa, pb)
+    assert vmath.lane_passes_of(of) == ((pa, pb), 1, 1)
+    vmath._LANE_PASSES.pop(of.py_func)
+    # the toolbox's: the estimator's passes keep its interleave count, the PPC's none; none is scalar
+    assert vmath.lane_interleave(mlp_out) == 2 and vmath.lane_interleave(out_given_funnel) == 1
+    assert vmath.lane_passes_of(mlp_rhs) is None
+    assert not vmath.scalar_in_lanes(mlp_out) and not vmath.scalar_in_lanes(out_given_funnel)

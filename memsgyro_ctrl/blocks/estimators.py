@@ -7,6 +7,8 @@ reads ``x_p, x_v`` only (``e_v`` drives the adaptation), so a law that uses ``F_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..kernel_block import ParamLayout
@@ -25,9 +27,11 @@ from ..kernels.estimators import (
     mlp_rate,
     rbf_output,
     rbf_rate,
+    walk_exponents,
     walk_factors,
+    walk_lanes,
 )
-from ..kernels.vmath import lane_form
+from ..kernels.vmath import lane_form, lane_passes
 from ..signals import E_V, F_HAT, H_SQ, X_P, X_V, vec
 from ._common import toolbox_block
 
@@ -131,6 +135,38 @@ def mlp_out(t, x, u, p, y):
         hsq = _hsq(u[i], u[2 + i], p)
         y[i] = mlp_output(x[i], hsq)
         y[2 + i] = hsq
+
+
+# mlp_out in the lane-wise engine, in three passes over the scenarios: the exponents of both axes'
+# walks, their four exp, the walks and (22). One loop of all three is about 600 instructions an
+# iteration (two vectors of scenarios), more than the processor looks ahead; the exp in a loop of
+# their own overlap from one iteration to the next (vmath.lane_passes). Only for the grids of
+# _hsq_lanes: the block's lanes_ok (hsq_lanes_ok) sends the others to the scalar engine.
+@kernel
+def _mlp_out_exponents(t, x, u, p, y, s):
+    """Pass 0: ``s = [a_0, b_0, a_1, b_1]``, the walk's :func:`walk_exponents` on each axis."""
+    for i in range(2):
+        s[2 * i], s[2 * i + 1] = walk_exponents(u[i], u[2 + i], p[_N], p[_GRID + 1], p[_GRID + 2], p[_GRID + 6])
+
+
+@kernel
+def _mlp_out_exp(t, x, u, p, y, s):
+    """Pass 1: the walks' first terms and ratios, ``s = exp(s)``."""
+    for k in range(4):
+        s[k] = math.exp(s[k])
+
+
+@kernel
+def _mlp_out_walk(t, x, u, p, y, s):
+    """Pass 2: ``||h||^2`` by the walk from ``s`` and (22), the outputs of :func:`mlp_out`."""
+    for i in range(2):
+        hsq = walk_lanes(s[2 * i], s[2 * i + 1], p[_WALK:_WALK + GRID_LANES - 1])
+        y[i] = mlp_output(x[i], hsq)
+        y[2 + i] = hsq
+
+
+# interleave=2: each pass's loop works on two vectors of scenarios side by side, as _hsq_lanes's
+lane_passes(mlp_out, (_mlp_out_exponents, _mlp_out_exp, _mlp_out_walk), scratch=4, interleave=2)
 
 
 @kernel

@@ -6,8 +6,17 @@ import numpy as np
 
 from ..kernel_block import ParamLayout
 from ..kernels._jit import kernel
-from ..kernels.funnel import performance, performance_grid, ppc_in_funnel
+from ..kernels.funnel import (
+    normalised_error,
+    performance,
+    performance_grid,
+    ppc_in_funnel,
+    transform_of_ratio,
+    transform_ratio,
+    virtual_control,
+)
 from ..kernels.funnel import ppc as _ppc
+from ..kernels.vmath import lane_passes
 from ..signals import ALPHA, E_P, RHO, RHO_DOT, X_P, X_PD, X_PD_DOT, ZETA, Z, vec
 from ._common import check_choice, toolbox_block
 
@@ -46,13 +55,48 @@ RHO_FLOOR = 2.2250738585072014e-308
 
 
 @kernel
+def _floored(rho):
+    """The funnel input read as at least ``RHO_FLOOR``."""
+    return RHO_FLOOR if rho < RHO_FLOOR else rho  # noqa: FURB136 - a NaN passes (and is reported)
+
+
+@kernel
 def out_given_funnel(t, x, u, p, y):
     """(12), (18), (26) on both axes with the funnel an input: ``e_p, zeta, z, alpha``."""
     for i in range(2):
-        rho = RHO_FLOOR if u[6 + i] < RHO_FLOOR else u[6 + i]  # noqa: FURB136 - a NaN passes (and is reported)
-        e_p, zeta, z, alpha = ppc_in_funnel(u[i], u[2 + i], u[4 + i], rho, u[8 + i], p[_EPSLO + i],
+        e_p, zeta, z, alpha = ppc_in_funnel(u[i], u[2 + i], u[4 + i], _floored(u[6 + i]), u[8 + i], p[_EPSLO + i],
                                             p[_EPSUP + i], p[_K1 + i])
         y[i], y[2 + i], y[4 + i], y[6 + i] = e_p, zeta, z, alpha
+
+
+# out_given_funnel in the lane-wise engine, in three passes over the scenarios: the transform's
+# ratios, their logarithms, (26). The log of both axes in a loop of their own overlap from one
+# scenario to the next (vmath.lane_passes); the same kernels as ppc_in_funnel, in its order.
+@kernel
+def _out_ratios(t, x, u, p, y, s):
+    """Pass 0: ``e_p, zeta`` into ``y``, and the ratios of (18) into ``s``."""
+    for i in range(2):
+        e_p, zeta = normalised_error(u[i], u[2 + i], _floored(u[6 + i]))
+        y[i], y[2 + i] = e_p, zeta
+        s[i] = transform_ratio(zeta, p[_EPSLO + i], p[_EPSUP + i])
+
+
+@kernel
+def _out_transform(t, x, u, p, y, s):
+    """Pass 1: (18), ``s = 0.5 ln s``."""
+    for i in range(2):
+        s[i] = transform_of_ratio(s[i])
+
+
+@kernel
+def _out_alpha(t, x, u, p, y, s):
+    """Pass 2: ``z`` and the virtual control (26) into ``y``."""
+    for i in range(2):
+        y[4 + i] = s[i]
+        y[6 + i] = virtual_control(s[i], u[4 + i], u[8 + i], y[2 + i], p[_K1 + i])
+
+
+lane_passes(out_given_funnel, (_out_ratios, _out_transform, _out_alpha), scratch=2)
 
 
 def ppc(cfg, name: str = "ppc", funnel: str = "internal"):

@@ -380,12 +380,14 @@ class _Plan:
         return hashlib.sha256(repr(parts).encode()).hexdigest()[:24]
 
     # -- code --------------------------------------------------------------------------
-    def source(self, key: str, lanes: bool = False, rows_p=frozenset(), interleave=None) -> str:
+    def source(self, key: str, lanes: bool = False, rows_p=frozenset(), interleave=None, passes=None) -> str:
         """The generated module's text; with ``lanes``, the lane-wise module (``compiler/_lanes.py``):
         the same evaluations of the diagram over L scenarios at once, each block in a loop of its own
         (``rows_p``: the blocks whose kernels stay scalar there; ``interleave``, ``{(block, role):
-        n}``: the kernels whose lane loops interleave n vectors; :class:`~._lanes.LaneCode`, and
-        :func:`lane_source`, which finds both)."""
+        n}``: the kernels whose lane loops interleave n vectors; ``passes``, ``{(block, role):
+        (n, scratch)}``: the kernels run as n lane passes; :class:`~._lanes.LaneCode`, and
+        :func:`lane_source`, which finds them)."""
+        passes = dict(passes or {})
         s, blocks = self.system, self.blocks
         sampled_held = set(self.hold_idx)
         mem_held = set(self.mem_hold_idx)
@@ -411,6 +413,10 @@ class _Plan:
             for role in ("rhs", "init", "update", "grid", "partial"):
                 if getattr(b, f"{role}_kernel") is not None and not (lanes and role == "init"):
                     L.append(f"k{bi}_{role} = _get({key!r}, {bi}, '{role}{suffix}')")
+            for role in ("out", "rhs", "update", "partial"):
+                if lanes and (bi, role) in passes:
+                    L += [f"k{bi}_{role}_{j} = _get({key!r}, {bi}, '{role}:lanes:{j}')  # lane pass {j}"
+                          for j in range(passes[(bi, role)][0])]
             if lanes and _grid_lanes(b) is not None:
                 L.append(f"k{bi}_grid_lanes = _get({key!r}, {bi}, 'grid_lanes')  # every lane at once")
 
@@ -522,9 +528,9 @@ class _Plan:
                 return ["", "", "@numba.njit(**_JIT)", f"def {sig}:"] + lc.lines(E[4:], bind)
             return E
 
-        lc = LaneCode(rows_p, interleave)
+        lc = LaneCode(rows_p, interleave, passes)
         if lanes:
-            L += lane_header(self)
+            L += lane_header(self, max((sc for _, sc in passes.values()), default=0))
         for variant in ("first", "inner") if lanes else ("direct", "first", "inner"):
             L += gen_evaluate(variant)
         if lanes:
@@ -899,9 +905,24 @@ def lane_interleaved(cd: CompiledDiagram) -> dict:
     return out
 
 
+def lane_passed(cd: CompiledDiagram) -> dict:
+    """``{(block, role): (n, scratch)}`` for the kernels of ``cd`` that run as ``n`` lane passes with
+    ``scratch`` numbers a scenario (:func:`~memsgyro_ctrl.kernels.vmath.lane_passes`)."""
+    from ..kernels.vmath import lane_passes_of
+
+    out = {}
+    for bi, b in enumerate(cd.plan.blocks):
+        for role in ("out", "rhs", "update", "partial"):
+            k = getattr(b, f"{role}_kernel")
+            if k is not None and (lp := lane_passes_of(k)) is not None:
+                out[(bi, role)] = (len(lp[0]), lp[1])
+    return out
+
+
 def lane_source(cd: CompiledDiagram) -> str:
     """The text of ``cd``'s lane-wise module (:func:`lane_module` compiles it)."""
-    return cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd), interleave=lane_interleaved(cd))
+    return cd.plan.source(cd.key, lanes=True, rows_p=scalar_lane_blocks(cd), interleave=lane_interleaved(cd),
+                          passes=lane_passed(cd))
 
 
 def _lane_signature():
@@ -950,7 +971,7 @@ def _grid_lanes(b):
 def lane_module(cd: CompiledDiagram):
     """The lane-wise module of a compiled diagram (``compiler/_lanes.py``), generated, compiled and
     cached on first use: every block's kernels compiled lane-wise, then the lane-wise step."""
-    from ..kernels.vmath import lanewise
+    from ..kernels.vmath import lane_passes_of, lanewise
 
     with _LOCK:
         mod = _LANE_MODULES.get(cd.key)
@@ -961,6 +982,9 @@ def lane_module(cd: CompiledDiagram):
                     k = getattr(b, f"{role}_kernel")
                     if k is not None:
                         kernels[(bi, f"{role}:lanes")] = lanewise(k)
+                        lp = lane_passes_of(k) if role != "grid" else None
+                        for j, f in enumerate(lp[0] if lp is not None else ()):
+                            kernels[(bi, f"{role}:lanes:{j}")] = lanewise(f)
                 if _grid_lanes(b) is not None:
                     kernels[(bi, "grid_lanes")] = _grid_lanes(b)
             _registry.add(cd.key, kernels)

@@ -51,8 +51,14 @@ class LaneCode:
     writes a signal: "too many memory checks needed".) Two loops of the same text are one function.
     """
 
-    def __init__(self, rows_p=frozenset(), interleave=None):
+    def __init__(self, rows_p=frozenset(), interleave=None, passes=None):
         self.defs: list[str] = []
+        #: ``{(block, role): (n, scratch)}``: the kernels that run as n lane passes
+        #: (:func:`~memsgyro_ctrl.kernels.vmath.lane_passes`): their call becomes n loops over the
+        #: lanes, pass j's ``k{block}_{role}_{j}`` called with the kernel's arguments and the rows
+        #: ``SC[0:scratch]`` of the workspace (the statements before the call in the first loop, those
+        #: after it in the last)
+        self.passes = dict(passes or {})
         #: ``{(block, role): n}``: the kernels whose lane loops ask LLVM to interleave n vectors of
         #: scenarios (:func:`~memsgyro_ctrl.kernels.vmath.lane_interleave`); :attr:`interleaved`
         #: names the lane functions that call them, with their count
@@ -99,6 +105,22 @@ class LaneCode:
         used = sorted({m.group(1) for t in body for m in _LANE_ARRAYS.finditer(t)} |
                       ({"PT"} if any("PT[" in t for t in body) else set()) |
                       ({"TS"} if any(re.search(r"\bTS\[", t) for t in body) else set()))
+        loops = [[]]
+        for t in body:
+            m = re.fullmatch(r"k(\d+)_(\w+)\((.*)\)", t)
+            lp = self.passes.get((int(m.group(1)), m.group(2))) if m else None
+            if lp is None:
+                loops[-1].append(t)
+                continue
+            n, scratch = lp
+            for j in range(n):
+                if j:
+                    loops.append([])
+                loops[-1].append(f"k{m.group(1)}_{m.group(2)}_{j}({m.group(3)}, SC[0:{scratch}, l])")
+            loops.append([])
+        loops = [lp for lp in loops if lp]
+        if any("SC[" in t for lp in loops for t in lp):
+            used.append("SC")
         head = []
         for name in used:
             if name == "P":
@@ -116,7 +138,8 @@ class LaneCode:
             else:
                 arr = name.upper() if name not in ("U", "Y") else name
                 head.append(f"    {name} = numba.carray(at(Wp, OFF_{arr}), (ROWS_{arr}, LANES))")
-        text = "\n".join(head + ["    for l in range(LANES):"] + ["        " + t for t in body])
+        text = "\n".join(head + [line for lp in loops for line in ["    for l in range(LANES):"]
+                                  + ["        " + t for t in lp]])
         name = self._by_body.get(text)
         if name is None:
             name = f"lanes_{len(self._by_body)}"
@@ -132,14 +155,15 @@ class LaneCode:
 
 #: The arrays of the workspace W, in their order: the state and its initial value, the RK4 stages
 #: (K2, the derivative every evaluation writes, and advance's two sums K3, K4), the stage state,
-#: the signals and inputs, the held signals, the sampled memory.
-_ROWS = ("X", "X0", "K2", "K3", "K4", "XS", "Y", "U", "HBUF", "XM")
+#: the signals and inputs, the held signals, the sampled memory, the lane passes' scratch.
+_ROWS = ("X", "X0", "K2", "K3", "K4", "XS", "Y", "U", "HBUF", "XM", "SC")
 
 
-def lane_header(plan) -> list[str]:
-    """The lane-wise module's constants: LANES and the workspace's layout (row offsets, sizes)."""
+def lane_header(plan, scratch: int = 0) -> list[str]:
+    """The lane-wise module's constants: LANES and the workspace's layout (row offsets, sizes);
+    ``scratch``, the rows of the lane passes' scratch ``SC`` (the most any kernel's passes use)."""
     rows = {"X": "NX1", "X0": "NX1", "K2": "NX1", "K3": "NX1", "K4": "NX1", "XS": "NX1",
-            "Y": "NY1", "U": "NU1", "HBUF": "NH1", "XM": "NM1"}
+            "Y": "NY1", "U": "NU1", "HBUF": "NH1", "XM": "NM1", "SC": "NSC1"}
     L = ["from memsgyro_ctrl.compiler._stack import at, copy_row, data_pointer", "",
          "#: Scenarios per group: the second axis of every lane array, a constant of the code (every row of",
          "#: the workspace is then at a known distance from the next: LLVM needs no test of overlap at run time)",
@@ -148,6 +172,8 @@ def lane_header(plan) -> list[str]:
          "#: instead of two: the lanes' numbers differ from the scalar engine's at the level of rounding);",
          "#: the time table, RK4's sums, the check and the figures of merit keep the scalar engine's arithmetic",
          f"LANE_FASTMATH = {sorted(LANE_FASTMATH)!r}",
+         "#: the rows of the lane passes' scratch SC (kernels.vmath.lane_passes; never zero)",
+         f"NSC1 = {max(int(scratch), 1)}",
          "# the workspace W (rows of LANES): each array's first row R_*, its rows ROWS_*, its offset OFF_*"]
     r = []
     for name in _ROWS:

@@ -116,8 +116,8 @@ def grid_walk_ok(n, kappa, d):
 
 
 @kernel
-def _walk_start(x_p, x_v, n, c0, d, kappa):
-    """The single walk's first term and first ratio (:func:`grid_gauss_sum`, and its lane form):
+def walk_exponents(x_p, x_v, n, c0, d, kappa):
+    """The logarithms of the single walk's first term and first ratio (:func:`grid_gauss_sum`):
     from the end node nearer the peak, the one whose offset ``u`` from the peak has the larger
     ``u d`` (``d < 0``: a descending grid)."""
     m = 0.5 * (x_p + x_v)
@@ -125,8 +125,14 @@ def _walk_start(x_p, x_v, n, c0, d, kappa):
     lo = c0 - m
     hi = m - (c0 + (n - 1.0) * d)  # c_top as _grid_start's c0 + js d: u as accurate as its us
     u = lo if lo * d > hi * d else hi  # a select, not max (a call that keeps a loop over lanes from vectorising)
-    return (math.exp(-kappa * (0.5 * delta * delta + 2.0 * u * u)),
-            math.exp(-2.0 * kappa * (2.0 * u * d + d * d)))
+    return -kappa * (0.5 * delta * delta + 2.0 * u * u), -2.0 * kappa * (2.0 * u * d + d * d)
+
+
+@kernel
+def _walk_start(x_p, x_v, n, c0, d, kappa):
+    """The single walk's first term and first ratio: the ``exp`` of :func:`walk_exponents`."""
+    a, b = walk_exponents(x_p, x_v, n, c0, d, kappa)
+    return math.exp(a), math.exp(b)
 
 
 @kernel
@@ -186,6 +192,13 @@ def grid_gauss_sum_lanes(x_p, x_v, n, c0, d, kappa, w):
     ``n`` is the node count as a float (an int conversion keeps LLVM from vectorising). For the
     grids :func:`grid_lanes_ok` accepts."""
     s, r = _walk_start(x_p, x_v, n, c0, d, kappa)
+    return walk_lanes(s, r, w)
+
+
+@kernel(inline=True)
+def walk_lanes(s, r, w):
+    """The walk of :func:`grid_gauss_sum_lanes` from its first term ``s`` and first ratio ``r``:
+    ``GRID_LANES - 1`` steps, the ratio multiplied by ``w[k - 1]`` after step k."""
     g = s
     for k in range(1, GRID_LANES):
         g *= r

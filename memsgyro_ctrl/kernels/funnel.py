@@ -47,10 +47,22 @@ def guarded_zeta(zeta, eps_lo, eps_up):
 
 
 @kernel
+def transform_ratio(zeta, eps_lo, eps_up):
+    """The ratio whose logarithm (18) halves: ``(eps_lo + zeta)/(eps_up - zeta)``, ``zeta`` guarded."""
+    zg = guarded_zeta(zeta, eps_lo, eps_up)
+    return (eps_lo + zg) / (eps_up - zg)
+
+
+@kernel
+def transform_of_ratio(r):
+    """(18) given its ratio ``r`` (:func:`transform_ratio`): ``z = 0.5 ln r``."""
+    return 0.5 * math.log(r)
+
+
+@kernel
 def transformed_error(zeta, eps_lo, eps_up):
     """Transformed error (18): ``z = 0.5 ln((eps_lo + zeta)/(eps_up - zeta))``."""
-    zg = guarded_zeta(zeta, eps_lo, eps_up)
-    return 0.5 * math.log((eps_lo + zg) / (eps_up - zg))
+    return transform_of_ratio(transform_ratio(zeta, eps_lo, eps_up))
 
 
 @kernel
@@ -68,10 +80,16 @@ def virtual_control(z, xpd_dot, rho_dot, zeta, k1):
 
 
 @kernel
+def normalised_error(x_p, x_pd, rho):
+    """``(e_p, zeta)``: the tracking error (12) and ``zeta = e_p / rho``, the error the funnel (13) bounds."""
+    e_p = x_p - x_pd  # (12)
+    return e_p, e_p / rho
+
+
+@kernel
 def ppc_in_funnel(x_p, x_pd, xpd_dot, rho, rho_dot, eps_lo, eps_up, k1):
     """The PPC block on one axis given the funnel ``rho, rho'``: ``(e_p, zeta, z, alpha)``, (12), (18), (26)."""
-    e_p = x_p - x_pd  # (12)
-    zeta = e_p / rho
+    e_p, zeta = normalised_error(x_p, x_pd, rho)
     z = transformed_error(zeta, eps_lo, eps_up)
     alpha = virtual_control(z, xpd_dot, rho_dot, zeta, k1)
     return e_p, zeta, z, alpha

@@ -14,6 +14,9 @@ without loops of varying length, which the lane-wise compilation substitutes whe
 called (the grid sum of the basis (11), whose walk from the peak has a length that depends on x).
 A block of time alone can name a lane-wise form of its ``grid`` kernel (:func:`grid_lane_form`):
 the table of all the scenarios at once, the scenarios innermost (the disturbance's rotations).
+A block's kernel can be split into *lane passes* (:func:`lane_passes`): the lane-wise engine then
+runs each pass for every scenario of a group before the next, in loops short enough for the
+processor to overlap their iterations (the estimator's ``exp`` in a loop of their own).
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
-__all__ = ["grid_lane_form", "grid_lanes", "lane_form", "lane_interleave", "lanewise", "scalar_in_lanes", "vexp", "vlog"]
+__all__ = ["grid_lane_form", "grid_lanes", "lane_form", "lane_interleave", "lane_passes", "lane_passes_of", "lanewise",
+           "scalar_in_lanes", "vexp", "vlog"]
 
 _JIT = {"inline": "always", "error_model": "numpy", "cache": True, "nogil": True}
 
@@ -128,6 +132,7 @@ _LANE_FORMS: dict = {}
 _INTERLEAVE: dict = {}
 _LANEWISE: dict = {}
 _GRID_LANE_FORMS: dict = {}
+_LANE_PASSES: dict = {}
 
 
 def lane_form(of, interleave: int = 1):
@@ -198,6 +203,67 @@ def grid_lane_form(of):
     return register
 
 
+#: A kernel's lane passes have at most this many scratch numbers a scenario.
+SCRATCH_MAX = 32
+
+
+def lane_passes(of, passes, scratch: int, interleave: int = 1):
+    """Registers ``passes`` as the lane-wise engine's form of the block kernel ``of``, and returns them.
+
+    ``of`` is a block's ``out``, ``rhs``, ``partial`` or ``update`` kernel. Each pass is a kernel
+    with ``of``'s arguments and one more at the end, ``s``: ``scratch`` numbers of the scenario,
+    which a pass writes and the passes after it read (the engine's workspace; nothing of them
+    outlives the evaluation). The lane-wise engine runs pass 0 for every scenario of a group, then
+    pass 1 for every scenario, and so on, each in a loop over the lanes of its own, where it would
+    run ``of`` in one loop. For one scenario the passes in their order must do what ``of`` does:
+    write the same outputs (or derivatives) from the same equations. Write both from the same
+    kernels, so that each equation stays written once (the estimator's passes, in
+    ``blocks/estimators.py``, and ``of`` call the same parts of the grid sum); the scalar engine
+    and python-control keep ``of``. The passes are compiled as every lane-wise kernel is
+    (:func:`lanewise`: ``math.exp`` and ``math.log`` straight-line, lane forms substituted), and the
+    scenarios that the block's ``lanes_ok`` refuses run in the scalar engine.
+
+    Why passes: the lane loop of a kernel with several ``exp`` (the estimator's: four, and two walks
+    of nine steps) is an iteration of some 600 instructions for two vectors of scenarios, longer than
+    the window in which the processor executes out of order (256 on Zen 3), so one iteration's chains
+    cannot overlap the next's. A loop of the ``exp`` alone, between a loop that computes their
+    arguments and one that uses their results, has short iterations that do overlap: the estimator's
+    lane loop 10.5 against 13.9 ns a scenario (``docs/performance.md``, section 3).
+
+    ``interleave``: the vectors of scenarios each pass's loop works on side by side
+    (:func:`lane_form`); the largest of this and the passes' own lane forms' counts.
+    """
+    from ..errors import ValidationError
+
+    def nargs(f):
+        try:
+            return len(inspect.signature(f.py_func).parameters)
+        except (TypeError, ValueError):
+            return None
+
+    if not (isinstance(of, CPUDispatcher) and nargs(of) is not None):
+        raise ValidationError("lane_passes(of)", getattr(of, "py_func", of), "a block's numba-compiled kernel")
+    passes = tuple(passes) if isinstance(passes, (tuple, list)) else passes
+    if not (isinstance(passes, tuple) and len(passes) >= 2):
+        raise ValidationError("lane_passes(passes)", passes, "a tuple of at least two kernels")
+    for k, f in enumerate(passes):
+        if not (isinstance(f, CPUDispatcher) and nargs(f) == nargs(of) + 1):
+            raise ValidationError(f"lane_passes(passes)[{k}]", getattr(f, "py_func", f),
+                                  f"a numba-compiled kernel of {nargs(of) + 1} arguments: those of "
+                                  f"{of.py_func.__name__} and the scratch vector s")
+    if not (isinstance(scratch, int) and not isinstance(scratch, bool) and 1 <= scratch <= SCRATCH_MAX):
+        raise ValidationError("lane_passes(scratch)", scratch, f"an integer from 1 to {SCRATCH_MAX}")
+    if not (isinstance(interleave, int) and not isinstance(interleave, bool) and 1 <= interleave <= 4):
+        raise ValidationError("lane_passes(interleave)", interleave, "an integer from 1 to 4")
+    _LANE_PASSES[of.py_func] = (passes, scratch, interleave)
+    return passes
+
+
+def lane_passes_of(kernel):
+    """``(passes, scratch, interleave)`` of ``kernel`` (:func:`lane_passes`), or None."""
+    return _LANE_PASSES.get(getattr(kernel, "py_func", kernel))
+
+
 def grid_lanes(kernel):
     """The lane-wise form of the ``grid`` kernel ``kernel`` (:func:`grid_lane_form`), or None."""
     return _GRID_LANE_FORMS.get(getattr(kernel, "py_func", kernel))
@@ -205,7 +271,11 @@ def grid_lanes(kernel):
 
 def lane_interleave(kernel) -> int:
     """The interleave count the lane loop calling ``kernel`` asks for: the largest of the lane forms
-    ``kernel`` reaches (itself, or a kernel it calls, at any depth; :func:`lane_form`), 1 if none."""
+    ``kernel`` reaches (itself, or a kernel it calls, at any depth; :func:`lane_form`), 1 if none; for
+    a kernel with lane passes (:func:`lane_passes`), the passes' count and their lane forms'."""
+    lp = lane_passes_of(kernel)
+    if lp is not None:
+        return max([lp[2]] + [lane_interleave(f) for f in lp[0]])
     seen: set = set()
 
     def walk(f) -> int:
@@ -277,7 +347,10 @@ def scalar_in_lanes(kernel) -> bool:
     """Whether :func:`lanewise` keeps ``kernel``, or a kernel it calls, as scalar code (a loop of
     varying length, short of a lane form): the lane loop that calls it then runs one scenario at a
     time, and the lane-wise module hands it each scenario's parameters contiguous
-    (``compiler/_lanes.py``)."""
+    (``compiler/_lanes.py``). For a kernel with lane passes (:func:`lane_passes`): whether any pass is."""
+    lp = lane_passes_of(kernel)
+    if lp is not None:
+        return any(scalar_in_lanes(f) for f in lp[0])
     f = getattr(kernel, "py_func", kernel)
     f = _LANE_FORMS.get(f, f)
     return _varying_loop(f)
