@@ -228,7 +228,7 @@ def lane_passes(of, passes, scratch: int, interleave: int = 1):
     the window in which the processor executes out of order (256 on Zen 3), so one iteration's chains
     cannot overlap the next's. A loop of the ``exp`` alone, between a loop that computes their
     arguments and one that uses their results, has short iterations that do overlap: the estimator's
-    lane loop 10.5 against 13.9 ns a scenario (``docs/performance.md``, section 3).
+    lane loop 9.9 against 13.5 ns a scenario (``docs/performance.md``, section 3).
 
     ``interleave``: the vectors of scenarios each pass's loop works on side by side
     (:func:`lane_form`); the largest of this and the passes' own lane forms' counts.
