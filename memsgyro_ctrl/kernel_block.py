@@ -53,6 +53,7 @@ import control as ct
 import numpy as np
 
 from .errors import ValidationError
+from .kernels._jit import callees, code_digest, reachable, stamp_callees
 
 __all__ = ["ConfigRecord", "KernelBlock", "ParamLayout", "ParamRecord", "UserRecord", "kernel_block"]
 
@@ -280,10 +281,11 @@ def _is_kernel(fn) -> bool:
 
 
 def kernel_identity(fn) -> str:
-    """A digest of a kernel's code (its source and those of the compiled functions it calls, and
-    the lane form of each, :func:`~memsgyro_ctrl.kernels.vmath.lane_form` and
-    :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`, and its lane passes,
-    :func:`~memsgyro_ctrl.kernels.vmath.lane_passes`).
+    """A digest of a kernel's code (its :func:`~memsgyro_ctrl.kernels._jit.code_digest`: its source
+    and those of the compiled functions it calls), and of the lane form of each of them,
+    :func:`~memsgyro_ctrl.kernels.vmath.lane_form` and
+    :func:`~memsgyro_ctrl.kernels.vmath.grid_lane_form`, and of their lane passes,
+    :func:`~memsgyro_ctrl.kernels.vmath.lane_passes`.
 
     Part of the compiled diagram's cache key: editing a kernel or its lane form recompiles,
     changing a parameter never does.
@@ -298,22 +300,7 @@ def kernel_identity(fn) -> str:
         if id(py) in seen:
             return
         seen.add(id(py))
-        h.update(f"{getattr(py, '__module__', '')}.{getattr(py, '__qualname__', '')}".encode())
-        try:
-            h.update(inspect.getsource(py).encode())
-        except (OSError, TypeError):
-            code = getattr(py, "__code__", None)
-            if code is not None:
-                h.update(code.co_code)
-                h.update(repr(code.co_consts).encode())
-        code = getattr(py, "__code__", None)
-        g = getattr(py, "__globals__", {})
-        for name in getattr(code, "co_names", ()):
-            obj = g.get(name)
-            if _is_kernel(obj):
-                visit(obj)
-            elif isinstance(obj, (int, float)) and not isinstance(obj, bool):
-                h.update(f"{name}={obj!r}".encode())
+        h.update(code_digest(f).encode())
         for forms in (_LANE_FORMS, _GRID_LANE_FORMS):
             form = forms.get(py)
             if form is not None:
@@ -323,6 +310,8 @@ def kernel_identity(fn) -> str:
             h.update(f"passes scratch={lp[1]} interleave={lp[2]}".encode())
             for pass_ in lp[0]:
                 visit(pass_)
+        for c in callees(py):  # their lane forms and passes (their code is in code_digest)
+            visit(c)
 
     visit(fn)
     return h.hexdigest()[:20]
@@ -382,6 +371,8 @@ class KernelBlock(ct.NonlinearIOSystem):
                     f"{label}.{role}", fn, "a numba-compiled function (decorate it with @numba.njit)",
                     hint="The compiler fuses numba kernels; a plain Python block runs only with engine='control' "
                          "(make it with control.nlsys).")
+            for f in reachable(fn):  # numba's cache of each, fresh after an edit of any function it calls
+                stamp_callees(f)
         if out is None:
             raise ValidationError(f"{label}.out", out, "a kernel out(t, x, u, p, y)")
         if _arity(out) != 5:

@@ -34,6 +34,8 @@ from numba import types as nt
 from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 
+from ._jit import global_names
+
 __all__ = ["grid_lane_form", "grid_lanes", "lane_form", "lane_interleave", "lane_passes", "lane_passes_of", "lanewise",
            "scalar_in_lanes", "vexp", "vlog"]
 
@@ -289,7 +291,7 @@ def lane_interleave(kernel) -> int:
             n = _INTERLEAVE.get(getattr(lf, "py_func", lf), 1)
             f = getattr(lf, "py_func", lf)
             seen.add(f)
-        for name in _global_names(f.__code__):
+        for name in global_names(f.__code__):
             v = f.__globals__.get(name)
             if isinstance(v, CPUDispatcher):
                 n = max(n, walk(v))
@@ -323,7 +325,7 @@ def lanewise(kernel):
         return out
     g = dict(f.__globals__)
     code = f.__code__
-    for name in _global_names(code):
+    for name in global_names(code):
         if name not in f.__globals__:
             continue
         v = f.__globals__[name]
@@ -354,15 +356,6 @@ def scalar_in_lanes(kernel) -> bool:
     f = getattr(kernel, "py_func", kernel)
     f = _LANE_FORMS.get(f, f)
     return _varying_loop(f)
-
-
-def _global_names(code) -> set:
-    """The global names a function's code (and the code of the functions nested in it) reads."""
-    names = set(code.co_names)
-    for c in code.co_consts:
-        if isinstance(c, types.CodeType):
-            names |= _global_names(c)
-    return names
 
 
 #: Loops over a constant range of at most this many steps are unrolled in the lane-wise form.
@@ -474,7 +467,7 @@ def _varying_loop(f) -> bool:
             if isinstance(node, ast.While) or isinstance(node, ast.For) and _fixed_range(fixed, node.iter) is None:
                 found = True
     if not found:
-        for name in _global_names(f.__code__):
+        for name in global_names(f.__code__):
             v = f.__globals__.get(name)
             if isinstance(v, CPUDispatcher) and v.py_func not in _LANE_FORMS and _varying_loop(v.py_func):
                 found = True
