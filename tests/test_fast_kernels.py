@@ -116,13 +116,20 @@ def test_time_recurrences_match_the_direct_formulas(t0):
     np.testing.assert_allclose(D[:, 0], 20.0 * np.cos(30.0 * t) + 30.0 * np.sin(20.0 * t), rtol=0, atol=1e-11)
 
 
+@pytest.mark.parametrize("freqs", ["own", "shared", "one differs"])
 @pytest.mark.parametrize("t0", [0.0, 0.731, 100.0])
-def test_disturbance_lane_form_is_the_grid_kernel_scenario_by_scenario(t0):
+def test_disturbance_lane_form_is_the_grid_kernel_scenario_by_scenario(t0, freqs):
     """The lane-wise form of (60) on the grid (every scenario at once, the scenarios innermost)
-    gives each scenario's table of the scalar recurrence bit for bit, and (60) itself to rounding."""
+    gives each scenario's table of the scalar recurrence bit for bit, and (60) itself to rounding:
+    with frequencies of each scenario's own, with the same frequencies in all (a Monte Carlo run
+    that draws the amplitudes: one rotation for all), and with all the same but one."""
     h, n, L = 0.5e-4, 257, 32
     rng = np.random.default_rng(5)
     ca, cf, sa, sf = (rng.uniform(lo, hi, L) for lo, hi in ((-30, 30), (1, 60), (-30, 30), (1, 60)))
+    if freqs != "own":
+        cf, sf = np.full(L, cf[0]), np.full(L, sf[0])
+    if freqs == "one differs":
+        sf[17] = np.nextafter(sf[17], np.inf)
     Y = np.full((n, 3, L), np.nan)
     plant.disturbance_grid_lanes(t0, h, n, ca, cf, sa, sf, Y, 1)
     D = np.zeros((n, 1))

@@ -40,6 +40,19 @@ def disturbance_grid_lanes(t0, h, n, cos_amp, cos_freq, sin_amp, sin_freq, Y, co
     are their parameters (length L), ``Y[i, col, l]`` scenario l's (60) at ``t0 + i h``. The same
     operations in the same order, scenario by scenario: the same numbers, bit for bit."""
     L = cos_amp.shape[0]
+    if _all_equal(cos_freq) and _all_equal(sin_freq):
+        # The frequencies are the same in every scenario (a Monte Carlo run that draws only the
+        # amplitudes): each scenario's rotations would be the same operations on the same numbers,
+        # so they are made once, and a row is each scenario's (60) from them, the same numbers bit
+        # for bit. Per row a product and a multiply-add a scenario, where the rotations of every
+        # scenario took eight more loads and four stores (docs/performance.md, section 3).
+        sa, ca, sah, cah = rotation(cos_freq[0], t0, h)
+        sb, cb, sbh, cbh = rotation(sin_freq[0], t0, h)
+        for i in range(n):
+            _disturbance_row_shared(Y[i, col], cos_amp, sin_amp, ca, sb)
+            sa, ca = rotate(sa, ca, sah, cah)
+            sb, cb = rotate(sb, cb, sbh, cbh)
+        return
     R = np.empty((8, L))  # the two rotations of each scenario: sin, cos and their steps
     for l in range(L):
         R[0, l], R[1, l], R[2, l], R[3, l] = rotation(cos_freq[l], t0, h)
@@ -56,6 +69,23 @@ def _disturbance_row(y, a, b, sa, ca, sah, cah, sb, cb, sbh, cbh):
         y[l] = disturbance_of(a[l], ca[l], b[l], sb[l])
         sa[l], ca[l] = rotate(sa[l], ca[l], sah[l], cah[l])
         sb[l], cb[l] = rotate(sb[l], cb[l], sbh[l], cbh[l])
+
+
+@kernel(inline=True)
+def _disturbance_row_shared(y, a, b, c, s):
+    """One row of :func:`disturbance_grid_lanes` where every scenario has the same frequencies:
+    ``y[l] = (60)`` from the shared ``c = cos(w t)``, ``s = sin(v t)`` and scenario l's amplitudes."""
+    for l in range(y.shape[0]):
+        y[l] = disturbance_of(a[l], c, b[l], s)
+
+
+@kernel(inline=True)
+def _all_equal(v):
+    """Whether every entry of ``v`` equals the first (a NaN never does)."""
+    same = True
+    for j in range(1, v.shape[0]):
+        same &= v[j] == v[0]
+    return same and v[0] == v[0]
 
 
 @kernel
